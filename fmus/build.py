@@ -142,7 +142,8 @@ def is_up_to_date(out_dir: str | Path) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m fmus.build --out DIR``: build every FMU, print their paths."""
+    """``python -m fmus.build --out DIR``: build every FMU, print their paths (``--native``: the native
+    controller FMUs, see :mod:`fmus.native`)."""
     import argparse
 
     parser = argparse.ArgumentParser(prog="python -m fmus.build", description=__doc__.splitlines()[0])
@@ -150,7 +151,15 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache folder")
     parser.add_argument("--if-stale", action="store_true",
                         help="build only if the folder's manifest is missing or older than the sources")
+    parser.add_argument("--native", action="store_true",
+                        help="build the native (C, Python-free) controller FMUs instead (fmus.native; default "
+                             "folder build/native)")
     args = parser.parse_args(argv)
+    if args.native:
+        from fmus.native.__main__ import main as native_main
+
+        out = args.out if args.out != "build/fmus" else "build/native"
+        return native_main(["--out", out, "--cache-dir", args.cache_dir] + (["--if-stale"] if args.if_stale else []))
     if args.if_stale and is_up_to_date(args.out):
         paths = [fmu_path(args.out, spec) for spec in FMUS]
     else:
