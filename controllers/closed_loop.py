@@ -11,16 +11,18 @@ from typing import Sequence
 
 import numpy as np
 
-from plant.manoeuvre import Manoeuvre, SingleTrack
+from plant.manoeuvre import Manoeuvre
 from plant.params import VehicleParams
 from plant.road import RoadGenerator
 from plant.scenario import Scenario
-from plant.signals import COMMANDS, MEASUREMENTS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
+from plant.signals import COMMANDS, MEASURED_ACCELERATIONS, MEASUREMENTS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
 from plant.vehicle import EvaluationVehicle
 
 from .base import Controller
 
-_MEAS_FROM_OUTPUTS = [VEHICLE_OUTPUTS.index(n) for n in MEASUREMENTS if n not in ("a_x", "a_y")]
+# the measurements are vehicle outputs (a_x, a_y: the car's a_x_cg, a_y_cg)
+_MEAS_FROM_OUTPUTS = [VEHICLE_OUTPUTS.index(MEASURED_ACCELERATIONS.get(n, n)) for n in MEASUREMENTS]
+_YAW_RATE = VEHICLE_OUTPUTS.index("yaw_rate")
 
 
 def simulate_closed_loop(controller: Controller, scenario: Scenario, params: VehicleParams, *,
@@ -52,26 +54,27 @@ def simulate_closed_loop(controller: Controller, scenario: Scenario, params: Veh
     stop = scenario.duration_s if stop_time is None else stop_time
     n = int(round(stop / step_size))
     road = RoadGenerator(scenario, wheelbase_m=params.wheelbase, contact_length_m=params.contact_length)
-    manoeuvre = Manoeuvre(scenario, SingleTrack.from_vehicle(params), params.wheelbase)
-    car = EvaluationVehicle(params, active_arb=active_arb)
+    manoeuvre = Manoeuvre.for_vehicle(scenario, params)
+    car = EvaluationVehicle(params, active_arb=active_arb, two_track=scenario.two_track)
     controller.reset()
     names = ["time"] + VEHICLE_OUTPUTS + COMMANDS + ROAD_OUTPUTS
     data = np.empty((n + 1, len(names)))
+    speed = [scenario.speed_m_s]
 
-    def signals(t: float) -> list[float]:
-        return road.sample(t) + list(manoeuvre.sample(t))
+    def signals(t: float, yaw_rate: float) -> list[float]:  # road outputs: z (4), v (4), a_x, a_y, steer, speed
+        return road.sample(t) + list(manoeuvre.sample(t, yaw_rate)) + speed
 
-    sig = signals(0.0)
-    y = car.outputs([params.c_nominal] * 4 + [0.0, 0.0] + sig[:8] + sig[8:10])
-    u = controller.step(_measurements(y, sig))
+    sig = signals(0.0, 0.0)
+    y = car.outputs([params.c_nominal] * 4 + [0.0, 0.0] + sig)
+    u = controller.step(_measurements(y))
     data[0] = [0.0] + y + u + sig
     for k in range(1, n + 1):
         t = k * step_size
-        sig = signals(t)
-        inputs = list(u) + sig[:8] + sig[8:10]
+        sig = signals(t, y[_YAW_RATE])
+        inputs = list(u) + sig
         car.step(inputs, step_size)
         y = car.outputs(inputs)
-        u = controller.step(_measurements(y, sig))
+        u = controller.step(_measurements(y))
         data[k] = [t] + y + u + sig
     out = np.empty(n + 1, dtype=[(nm, float) for nm in names])
     for i, nm in enumerate(names):
@@ -79,6 +82,6 @@ def simulate_closed_loop(controller: Controller, scenario: Scenario, params: Veh
     return out
 
 
-def _measurements(vehicle_outputs: Sequence[float], road_signals: Sequence[float]) -> list[float]:
-    """Measurements (plant.signals.MEASUREMENTS) from the vehicle outputs and a_x, a_y."""
-    return [vehicle_outputs[i] for i in _MEAS_FROM_OUTPUTS] + [road_signals[8], road_signals[9]]
+def _measurements(vehicle_outputs: Sequence[float]) -> list[float]:
+    """Measurements (plant.signals.MEASUREMENTS) from the vehicle outputs."""
+    return [vehicle_outputs[i] for i in _MEAS_FROM_OUTPUTS]

@@ -31,7 +31,7 @@ import numpy as np
 import control
 
 from plant.linear_model import DISTURBANCE_NAMES, MEASURED_DISTURBANCE_NAMES, full_car_model
-from plant.params import VehicleParams
+from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS, per_corner
 
 from .allocation import allocate
@@ -66,7 +66,7 @@ _DEFL_INDEX = [MEASUREMENTS.index(m) for m in per_corner("defl_rate")]
 
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeights = WEIGHTS) -> dict:
     """Everything the design depends on (hashed by :func:`controllers.artifact.cached_design`)."""
-    return {"design_version": DESIGN_VERSION, "params": asdict(params), "sample_time": sample_time,
+    return {"design_version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time,
             "weights": weights.as_dict()}
 
 

@@ -28,7 +28,7 @@ import numpy as np
 import control
 from scipy.linalg import expm
 
-from plant.params import VehicleParams
+from plant.params import VehicleParams, ride_parameters
 
 from . import lmi
 from .artifact import DesignArtifact
@@ -74,7 +74,7 @@ def _restrict(P: LpvPlant, scheduled: Sequence[int]) -> LpvPlant:
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeights = WEIGHTS,
                   scheduled: Sequence[int] = SCHEDULED) -> dict:
     """Everything the design depends on (for the artifact cache hash)."""
-    return {"controller": CONTROLLER_NAME, "version": DESIGN_VERSION, "params": dataclasses.asdict(params),
+    return {"controller": CONTROLLER_NAME, "version": DESIGN_VERSION, "params": ride_parameters(params),
             "sample_time": sample_time, "weights": weights.as_dict(), "scheduled": list(scheduled)}
 
 

@@ -61,7 +61,7 @@ import control
 import numpy as np
 
 from plant.linear_model import full_car_model
-from plant.params import VehicleParams
+from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS
 
 from .allocation import allocate
@@ -105,10 +105,8 @@ def _weights(overrides: dict | None) -> dict:
 
 
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, weights: dict | None = None) -> dict:
-    """Everything the design depends on: parameters, weights, sample time and the design-code version."""
-    import dataclasses
-
-    return {"version": DESIGN_VERSION, "params": dataclasses.asdict(params), "sample_time": sample_time,
+    """Everything the design depends on: ride parameters, weights, sample time and the design-code version."""
+    return {"version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time,
             "weights": _weights(weights)}
 
 

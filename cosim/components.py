@@ -8,7 +8,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from plant.signals import COMMANDS, MEASUREMENTS, ROAD_V, ROAD_Z, STATE_NAMES
+from plant.scenario import parse_scenario
+from plant.signals import (COMMANDS, MANOEUVRE, MEASURED_ACCELERATIONS, MEASUREMENTS, ROAD_INPUTS, ROAD_V, ROAD_Z,
+                           STATE_NAMES)
 
 from .system import Component, Connection, System
 
@@ -74,7 +76,8 @@ def car_system(fmu_dir: str | Path, controller: str, *, scenario_text: str,
     controller
         Controller CLI name (a key of :data:`CONTROLLERS`).
     scenario_text
-        TOML text of the scenario, given to the road FMU's ``scenario`` parameter.
+        TOML text of the scenario, given to the road FMU's ``scenario`` parameter.  A steering-driven scenario
+        (``drive = "steering"``) switches the vehicle to its two-track model (``two_track = true``).
     parameters
         Extra start values per component name (``road``, ``vehicle``, ``controller``).
 
@@ -84,15 +87,17 @@ def car_system(fmu_dir: str | Path, controller: str, *, scenario_text: str,
     """
     entry = CONTROLLERS[controller]
     parameters = parameters or {}
+    two_track = parse_scenario(scenario_text).two_track
     components = [
         Component("road", fmu_file(fmu_dir, ROAD_FMU), {"scenario": scenario_text, **parameters.get("road", {})}),
         Component("vehicle", fmu_file(fmu_dir, VEHICLE_FMU),
-                  {"active_arb": entry.active_arb, **parameters.get("vehicle", {})}),
+                  {"active_arb": entry.active_arb, "two_track": two_track, **parameters.get("vehicle", {})}),
         Component("controller", fmu_file(fmu_dir, entry.model_identifier), dict(parameters.get("controller", {}))),
     ]
-    connections = [Connection("road", n, "vehicle", n) for n in ROAD_Z + ROAD_V + ["a_x", "a_y"]]
-    connections += [Connection("road", n, "controller", n) for n in ("a_x", "a_y")]
-    connections += [Connection("vehicle", n, "controller", n) for n in MEASUREMENTS if n not in ("a_x", "a_y")]
+    connections = [Connection("road", n, "vehicle", n) for n in ROAD_Z + ROAD_V + MANOEUVRE + ["speed"]]
+    # the controller measures the car: its states, deflection velocities and a_x, a_y (vehicle a_x_cg, a_y_cg)
+    connections += [Connection("vehicle", MEASURED_ACCELERATIONS.get(n, n), "controller", n) for n in MEASUREMENTS]
     connections += [Connection("controller", n, "vehicle", n) for n in COMMANDS]
+    connections += [Connection("vehicle", n, "road", n) for n in ROAD_INPUTS]  # the driver reads the yaw rate
     assert all(n in MEASUREMENTS for n in STATE_NAMES)
     return System(components, connections)

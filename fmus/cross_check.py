@@ -80,6 +80,8 @@ def vehicle_excitation() -> dict[str, np.ndarray]:
     ramp = np.clip((t - 0.5) / 0.3, 0.0, 1.0)
     signals["a_x"] = -2.0 * ramp * (t < 1.2)  # braking from 0.5 s to 1.2 s
     signals["a_y"] = 3.0 * np.sin(np.pi * np.clip((t - 0.3) / 1.2, 0.0, 1.0))  # a cornering pulse
+    signals["steer"] = 0.02 * np.sin(np.pi * np.clip((t - 0.3) / 1.2, 0.0, 1.0))  # read with two_track = true
+    signals["speed"] = np.full_like(t, SPEED_M_S)
     return {name: signals[name] for name in VEHICLE_INPUTS}
 
 

@@ -38,7 +38,7 @@ UNITS: dict[str, dict[str, int]] = {
     "N": {"kg": 1, "m": 1, "s": -2}, "N.s/m": {"kg": 1, "s": -1}, "N/m": {"kg": 1, "s": -2},
     "N/m3": {"kg": 1, "m": -2, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2}, "N/s": {"kg": 1, "m": 1, "s": -3},
     "N/rad": {"kg": 1, "m": 1, "s": -2, "rad": -1}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
-    "s": {"s": 1}, "Hz": {"s": -1}, "1": {},
+    "s": {"s": 1}, "Hz": {"s": -1}, "1": {}, "1/rad": {"rad": -1},
 }
 
 
@@ -47,12 +47,12 @@ def unit_of(name: str) -> str:
     table = [
         (("heave_acc", "a_x", "a_y", "g"), "m/s2"),
         (("roll_acc", "pitch_acc"), "rad/s2"),
-        (("roll_rate", "pitch_rate"), "rad/s"),
-        (("roll", "pitch", "steer"), "rad"),
-        (("heave_rate", "wheel_v", "defl_rate", "road_v"), "m/s"),
-        (("heave", "wheel_z", "defl", "road_z"), "m"),
+        (("roll_rate", "pitch_rate", "yaw_rate"), "rad/s"),
+        (("roll", "pitch", "steer", "side_slip", "yaw", "slip_angle"), "rad"),
+        (("heave_rate", "wheel_v", "defl_rate", "road_v", "speed"), "m/s"),
+        (("heave", "wheel_z", "defl", "road_z", "lateral_position"), "m"),
         (("c_cmd", "damper_c", "c_min", "c_max", "c_nominal", "damper_c_min", "damper_c_max", "c_t"), "N.s/m"),
-        (("damper_f", "arb_f", "arb_cmd", "tire_f"), "N"),
+        (("damper_f", "arb_f", "arb_cmd", "tire_f", "tire_fy"), "N"),
     ]
     for prefixes, unit in table:
         if any(name == p or name.startswith(p + "_") for p in prefixes):
@@ -68,8 +68,12 @@ PARAMETER_UNITS: dict[str, str] = {
     "bump_k_linear": "N/m", "bump_k_cubic": "N/m3", "k_t": "N/m", "c_t": "N.s/m", "contact_length": "m",
     "damper_c_min": "N.s/m", "damper_c_max": "N.s/m", "damper_bandwidth_hz": "Hz", "arb_torque_max": "N.m",
     "arb_lever": "m", "arb_bandwidth_hz": "Hz", "arb_force_rate_max": "N/s", "handling_yaw_inertia": "kg.m2",
-    "handling_cornering_stiffness_front": "N/rad", "handling_cornering_stiffness_rear": "N/rad",
-    "handling_mu": "1", "max_step": "s", "wheelbase": "m", "vehicle_mass": "kg",
+    "handling_mu": "1", "handling_tire_fz0": "N", "handling_tire_mu_load_sensitivity": "1",
+    "handling_tire_cornering_stiffness_factor": "1/rad", "handling_tire_cornering_stiffness_load": "1",
+    "handling_tire_shape_factor": "1", "handling_tire_curvature_factor": "1",
+    "handling_front_cornering_stiffness_scale": "1", "handling_front_friction_scale": "1", "handling_roll_centre_height_front": "m",
+    "handling_roll_centre_height_rear": "m", "handling_steering_ratio": "1",
+    "max_step": "s", "wheelbase": "m", "vehicle_mass": "kg",
 }
 
 

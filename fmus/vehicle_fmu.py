@@ -1,8 +1,9 @@
 """Vehicle FMU: the nonlinear evaluation vehicle (plant.vehicle.EvaluationVehicle) behind FMI 2.0 CS.
 
 Inputs plant.signals.VEHICLE_INPUTS, outputs plant.signals.VEHICLE_OUTPUTS, every vehicle parameter of
-plant/vehicle.toml as a fixed Real parameter, ``active_arb`` (Boolean: False = passive torsion bars) and
-``max_step`` (internal RK4 step).
+plant/vehicle.toml as a fixed Real parameter, ``active_arb`` (Boolean: False = passive torsion bars),
+``two_track`` (Boolean: False = prescribed a_x, a_y as in the thesis; True = steering-driven two-track model with
+Magic Formula tyres) and ``max_step`` (internal RK4 step).
 """
 from __future__ import annotations
 
@@ -18,7 +19,8 @@ from plant.vehicle import EvaluationVehicle
 
 class Vehicle(ProjectSlave):
     author = "semiactive-cosim"
-    description = "7-DOF nonlinear full car with semi-active dampers and (passive or active) anti-roll bars"
+    description = ("7-DOF nonlinear full car with semi-active dampers and (passive or active) anti-roll bars; "
+                   "optional two-track lateral/yaw model with Magic Formula tyres")
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -35,6 +37,11 @@ class Vehicle(ProjectSlave):
         self.register_variable(Boolean("active_arb", causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed,
                                        description="True: active ARB actuators replace the passive torsion bars"))
+        self.two_track = False
+        self.register_variable(Boolean("two_track", causality=Fmi2Causality.parameter,
+                                       variability=Fmi2Variability.fixed,
+                                       description="True: steering-driven two-track lateral/yaw model (a_y is an "
+                                                   "output); False: prescribed a_x, a_y (thesis 7-DOF)"))
         self.car: EvaluationVehicle | None = None
         self._i0, self._i1 = self._inputs_range.start, self._inputs_range.stop
         self._o0, self._o1 = self._outputs_range.start, self._outputs_range.stop
@@ -44,7 +51,8 @@ class Vehicle(ProjectSlave):
         params = {n: v[self.index[n]] for n in parameter_names()}
         try:
             p = params_from_values(params, "FMU parameters")
-            self.car = EvaluationVehicle(p, active_arb=bool(self.active_arb), max_step=v[self.index["max_step"]])
+            self.car = EvaluationVehicle(p, active_arb=bool(self.active_arb), max_step=v[self.index["max_step"]],
+                                         two_track=bool(self.two_track))
         except (ParameterError, ValueError) as exc:
             raise ValueError(f"invalid vehicle parameter: {exc}") from None
         self._publish()

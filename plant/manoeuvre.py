@@ -125,10 +125,16 @@ class SingleTrack:
 
     @classmethod
     def from_vehicle(cls, p: "VehicleParams") -> SingleTrack:
-        """The single-track data of a vehicle parameter set (total mass = sprung + four unsprung corners)."""
-        return cls(mass_kg=p.mass + 2.0 * (p.m_t_front + p.m_t_rear), yaw_inertia_kg_m2=p.handling_yaw_inertia,
-                   l_f_m=p.l_f, l_r_m=p.l_r, cornering_stiffness_front_n_rad=p.handling_cornering_stiffness_front,
-                   cornering_stiffness_rear_n_rad=p.handling_cornering_stiffness_rear, mu=p.handling_mu)
+        """The single-track data of a vehicle parameter set: total mass (sprung + four unsprung corners), and axle
+        cornering stiffnesses of two Magic Formula tyres (:mod:`plant.tire`) at the static wheel loads — the linear
+        range of the two-track model."""
+        from .tire import MagicFormulaTire
+
+        front, rear = MagicFormulaTire.axle_tires(p)
+        loads = p.static_tire_loads
+        return cls(mass_kg=p.total_mass, yaw_inertia_kg_m2=p.handling_yaw_inertia, l_f_m=p.l_f, l_r_m=p.l_r,
+                   cornering_stiffness_front_n_rad=2.0 * front.cornering_stiffness(loads[0]),
+                   cornering_stiffness_rear_n_rad=2.0 * rear.cornering_stiffness(loads[2]), mu=p.handling_mu)
 
     @classmethod
     def example_suv(cls) -> SingleTrack:
@@ -287,13 +293,17 @@ class LateralInput:
     """
 
     def __init__(self, spec: Lateral, *, speed_m_s: float, single_track: SingleTrack, wheelbase_m: float,
-                 duration_s: float, dt_s: float = 1e-3) -> None:
+                 duration_s: float, dt_s: float = 1e-3, steer_03g_rad: float | None = None) -> None:
         self.spec = spec
         self.speed_m_s = float(speed_m_s)
         self.single_track = single_track
         self.wheelbase_m = float(wheelbase_m)
+        self.steering = getattr(spec, "drive", "a_y") == "steering"
         v = self.speed_m_s
-        self.steer_03g_rad = single_track.steady_state_steer(0.3 * STANDARD_GRAVITY, v)
+        if steer_03g_rad is None and self.steering and isinstance(spec, SineDwell):
+            raise ValueError("a steering-driven sine with dwell needs steer_03g_rad (slowly increasing steer)")
+        self.steer_03g_rad = (single_track.steady_state_steer(0.3 * STANDARD_GRAVITY, v) if steer_03g_rad is None
+                              else float(steer_03g_rad))
         self.steer_amplitude_rad = 0.0
         self.response: SingleTrackResponse | None = None
         self.end_s = 0.0
@@ -311,8 +321,9 @@ class LateralInput:
             sign = 1.0 if spec.direction == "left" else -1.0
             self.steer_amplitude_rad = sign * spec.amplitude_factor * self.steer_03g_rad   # S7.9.3
             self.end_s = spec.start_s + 1.0 / spec.frequency_hz + spec.dwell_s
-            self.response = single_track.simulate(self.steer, v, duration_s, dt_s)
-            self._a_y_table: list[float] = self.response.a_y.tolist()
+            if not self.steering:  # the 7-DOF car gets the stand-in's a_y; the two-track car makes its own
+                self.response = single_track.simulate(self.steer, v, duration_s, dt_s)
+            self._a_y_table: list[float] = self.response.a_y.tolist() if self.response is not None else [0.0]
             self._inv_dt = 1.0 / dt_s
             self._last = float(len(self._a_y_table) - 1)
         elif not isinstance(spec, NoLateral):
@@ -325,11 +336,19 @@ class LateralInput:
             return sine_dwell_steer(t, start_s=spec.start_s, amplitude_rad=self.steer_amplitude_rad,
                                     frequency_hz=spec.frequency_hz, dwell_s=spec.dwell_s)
         if isinstance(spec, Turn):
-            return self._steer_per_a_y * self.a_y(t)
+            return self._steer_per_a_y * self.a_y_reference(t)
         return 0.0
 
+    def yaw_rate_reference(self, t: float) -> float:
+        """Yaw rate of the turn's path, a_y / v [rad/s] (0 for other manoeuvres)."""
+        return self.a_y_reference(t) / self.speed_m_s if isinstance(self.spec, Turn) else 0.0
+
     def a_y(self, t: float) -> float:
-        """Lateral acceleration [m/s²] at time ``t`` (positive left)."""
+        """Prescribed lateral acceleration [m/s²] at time ``t`` (positive left); 0 when the car is steered."""
+        return 0.0 if self.steering else self.a_y_reference(t)
+
+    def a_y_reference(self, t: float) -> float:
+        """The manoeuvre's lateral acceleration [m/s²]: the turn's profile or the stand-in's sine-dwell response."""
         spec = self.spec
         if isinstance(spec, Turn):
             if t <= spec.start_s or t >= self.end_s:
@@ -344,7 +363,7 @@ class LateralInput:
             if u <= 0.0:
                 return 0.0
             table = self._a_y_table
-            if u >= self._last:
+            if u >= self._last or len(table) == 1:
                 return table[-1]
             i = int(u)
             a0 = table[i]
@@ -369,6 +388,29 @@ class LongitudinalInput:
         return self._a_x if t >= self._start else 0.0
 
 
+@dataclass
+class YawRateDriver:
+    """Closed-loop steering for a turn on the two-track car: track the path's yaw rate r_ref = a_y,ref / v.
+
+    ``steer = delta_ff + k_p e + k_i * integral(e dt)``, ``e = r_ref - r``, with the feedforward delta_ff of the
+    linear single-track model (kinematic plus understeer).  The integral removes the feedforward's error where the
+    tyres are no longer linear, so the car holds the arc: heading change = angle, a_y = v r = v^2 / R.  The gains
+    are one driver for every scenario (tuned on the 90 km/h, 100 m turn: ~1 Hz bandwidth, no overshoot in yaw).
+    """
+
+    k_p: float = 0.05     # [rad steer per rad/s yaw-rate error]
+    k_i: float = 0.5      # [rad steer per rad heading error]
+    integral: float = 0.0
+    last_t: float = 0.0
+
+    def steer(self, t: float, feedforward: float, error: float) -> float:
+        """Road-wheel angle at ``t`` for the yaw-rate error ``error`` measured at the previous exchange."""
+        if t > self.last_t:
+            self.integral += error * (t - self.last_t)
+            self.last_t = t
+        return feedforward + self.k_p * error + self.k_i * self.integral
+
+
 class Manoeuvre:
     """The three manoeuvre signals of a scenario, in the order of ``signals.MANOEUVRE``: ``(a_x, a_y, steer)``.
 
@@ -381,25 +423,54 @@ class Manoeuvre:
         Must equal ``single_track.l_f_m + single_track.l_r_m`` (within 1 mm).
     dt_s : float, default 1e-3
         Step of the precomputed sine-dwell response.
+    steer_03g_rad : float, optional
+        Road-wheel angle A for 0.3 g of a steering-driven sine with dwell (from :mod:`plant.fmvss126`; required
+        then, see :meth:`for_vehicle`).
+
+    Notes
+    -----
+    Steering-driven scenarios (``drive = "steering"``) prescribe no a_y (the two-track car makes its own); a turn
+    is then steered by a :class:`YawRateDriver`, which reads the car's yaw rate through :meth:`sample`.
     """
 
     #: the names of the values returned by :meth:`sample`
     OUTPUTS: tuple[str, ...] = tuple(MANOEUVRE)
 
     def __init__(self, scenario: Scenario, single_track: SingleTrack, wheelbase_m: float, *,
-                 dt_s: float = 1e-3) -> None:
+                 dt_s: float = 1e-3, steer_03g_rad: float | None = None) -> None:
         if abs(single_track.wheelbase_m - wheelbase_m) > 1e-3:
             raise ValueError(f"wheelbase_m = {wheelbase_m} differs from single_track l_f + l_r = "
                              f"{single_track.wheelbase_m}")
         self.scenario = scenario
         self.lateral = LateralInput(scenario.lateral, speed_m_s=scenario.speed_m_s, single_track=single_track,
-                                    wheelbase_m=wheelbase_m, duration_s=scenario.duration_s, dt_s=dt_s)
+                                    wheelbase_m=wheelbase_m, duration_s=scenario.duration_s, dt_s=dt_s,
+                                    steer_03g_rad=steer_03g_rad)
         self.longitudinal = LongitudinalInput(scenario.longitudinal)
+        self.driver = YawRateDriver() if self.lateral.steering and isinstance(scenario.lateral, Turn) else None
 
-    def sample(self, t: float) -> tuple[float, float, float]:
-        """``(a_x [m/s²], a_y [m/s²], steer [rad])`` at time ``t`` [s]."""
-        return self.longitudinal.a_x(t), self.lateral.a_y(t), self.lateral.steer(t)
+    @classmethod
+    def for_vehicle(cls, scenario: Scenario, params: "VehicleParams", *, dt_s: float = 1e-3) -> "Manoeuvre":
+        """The manoeuvre of ``scenario`` for a vehicle parameter set; a steering-driven sine with dwell gets its
+        amplitude from a simulated slowly increasing steer test (:func:`plant.fmvss126.slowly_increasing_steer`)."""
+        a = None
+        if scenario.two_track and isinstance(scenario.lateral, SineDwell):
+            from .fmvss126 import slowly_increasing_steer
+
+            a = slowly_increasing_steer(params, scenario.speed_m_s).road_wheel_a_rad
+        return cls(scenario, SingleTrack.from_vehicle(params), params.wheelbase, dt_s=dt_s, steer_03g_rad=a)
+
+    def sample(self, t: float, yaw_rate: float = 0.0) -> tuple[float, float, float]:
+        """``(a_x [m/s²], a_y [m/s²], steer [rad])`` at time ``t`` [s].
+
+        ``yaw_rate`` is the car's latest yaw rate [rad/s], read by the turn's driver (ignored otherwise); call once
+        per exchange, in time order, when a driver is active (it integrates the yaw-rate error).
+        """
+        lat = self.lateral
+        steer = lat.steer(t)
+        if self.driver is not None:
+            steer = self.driver.steer(t, steer, lat.yaw_rate_reference(t) - yaw_rate)
+        return self.longitudinal.a_x(t), lat.a_y(t), steer
 
     def sample_many(self, t: ArrayLike) -> NDArray[np.float64]:
-        """:meth:`sample` at each time of ``t``: an array of shape ``(len(t), 3)``."""
+        """:meth:`sample` at each time of ``t`` (no driver feedback): an array of shape ``(len(t), 3)``."""
         return np.array([self.sample(float(tk)) for tk in np.asarray(t, dtype=float).ravel()]).reshape(-1, 3)

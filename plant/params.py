@@ -67,11 +67,20 @@ class VehicleParams:
     arb_lever: float
     arb_bandwidth_hz: float
     arb_force_rate_max: float
-    # handling (single-track stand-in, later the two-track model)
+    # handling: two-track lateral/yaw model and Magic Formula tyre (plant.tire)
     handling_yaw_inertia: float
-    handling_cornering_stiffness_front: float
-    handling_cornering_stiffness_rear: float
     handling_mu: float
+    handling_tire_fz0: float
+    handling_tire_mu_load_sensitivity: float
+    handling_tire_cornering_stiffness_factor: float
+    handling_tire_cornering_stiffness_load: float
+    handling_tire_shape_factor: float
+    handling_tire_curvature_factor: float
+    handling_front_cornering_stiffness_scale: float
+    handling_front_friction_scale: float
+    handling_roll_centre_height_front: float
+    handling_roll_centre_height_rear: float
+    handling_steering_ratio: float
 
     # ---- derived quantities -----------------------------------------------------------------
     @property
@@ -115,6 +124,11 @@ class VehicleParams:
         return (1.0, -1.0, 1.0, -1.0)
 
     @property
+    def total_mass(self) -> float:
+        """Sprung plus the four unsprung masses [kg] (the mass the lateral forces accelerate)."""
+        return self.mass + 2.0 * (self.m_t_front + self.m_t_rear)
+
+    @property
     def m_t(self) -> tuple[float, float, float, float]:
         """Unsprung mass per corner [kg]."""
         return (self.m_t_front, self.m_t_front, self.m_t_rear, self.m_t_rear)
@@ -153,6 +167,18 @@ class VehicleParams:
         return _build({**dataclasses.asdict(self), **_check_overrides(overrides)}, "<replace>")
 
 
+HANDLING_PREFIX = "handling_"
+
+
+def ride_parameters(params: "VehicleParams") -> dict[str, float]:
+    """The parameters the vertical (ride) model reads: all but the ``[handling]`` section.
+
+    The controller designs depend on these only (thesis ch. 4 model), so design artifacts are keyed by them and a
+    tyre or steering parameter change does not invalidate a synthesis.
+    """
+    return {k: v for k, v in dataclasses.asdict(params).items() if not k.startswith(HANDLING_PREFIX)}
+
+
 def parameter_names() -> list[str]:
     """All parameter names, in file order."""
     return [f.name for f in dataclasses.fields(VehicleParams)]
@@ -189,6 +215,12 @@ def _check_overrides(overrides: Mapping[str, object]) -> dict[str, float]:
     return checked
 
 
+# parameters that may be zero, and the Magic Formula coefficients that may have either sign
+_MAY_BE_ZERO = {"c_t", "h_roll", "bump_k_linear", "bump_k_cubic", "handling_roll_centre_height_front",
+                "handling_roll_centre_height_rear"}
+_SIGNED = {"handling_tire_mu_load_sensitivity", "handling_tire_curvature_factor"}
+
+
 def _build(values: Mapping[str, object], source: str) -> VehicleParams:
     names = parameter_names()
     missing = [n for n in names if n not in values]
@@ -202,9 +234,15 @@ def _build(values: Mapping[str, object], source: str) -> VehicleParams:
         v = values[n]
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
             raise ParameterError(f"{source}: parameter '{n}' must be a finite number, got {v!r}")
-        if v < 0 or (v == 0 and n not in {"c_t", "h_roll", "bump_k_linear", "bump_k_cubic"}):
+        if n in _SIGNED:
+            pass
+        elif v < 0 or (v == 0 and n not in _MAY_BE_ZERO):
             raise ParameterError(f"{source}: parameter '{n}' must be positive, got {v!r}")
         out[n] = float(v)
+    if out["handling_tire_curvature_factor"] > 1.0:  # Magic Formula: E <= 1 (Pacejka 2012, 4.3.2)
+        raise ParameterError(f"{source}: parameter 'handling_tire_curvature_factor' must be at most 1")
+    if out["handling_tire_mu_load_sensitivity"] <= -1.0:
+        raise ParameterError(f"{source}: parameter 'handling_tire_mu_load_sensitivity' must be above -1")
     if out["damper_c_min"] >= out["damper_c_max"]:
         raise ParameterError(f"{source}: damper c_min must be below c_max")
     return VehicleParams(**out)

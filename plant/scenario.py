@@ -59,6 +59,8 @@ Lengths in m, times in s, speed in km/h (the thesis' unit, Tables 6.1, 6.5, 6.9)
     start_s = 1.0                 #   required, >= 0: a_y starts to rise
     transition_s = 2.0            #   required, >= 0: a_y ramped linearly 0 -> v^2/R (clothoid entry) and back
     direction = "left"            #   default "left" ("left" | "right"); left is a_y > 0 (ISO 8855)
+    drive = "a_y"                 #   default "a_y": prescribed a_y on the 7-DOF car (thesis); "steering": the
+                                  #   two-track car steered by a driver tracking the yaw rate v/R of the arc
 
     # or
     [lateral]
@@ -68,6 +70,9 @@ Lengths in m, times in s, speed in km/h (the thesis' unit, Tables 6.1, 6.5, 6.9)
     dwell_s = 0.5                 #   default 0.5, >= 0: hold at the second peak
     amplitude_factor = 6.5        #   default 6.5, > 0: amplitude = factor x (road-wheel angle giving 0.3 g)
     direction = "left"            #   default "left": the first lobe steers to the left
+    drive = "steering"            #   default "steering": open-loop road-wheel angle on the two-track car, A from
+                                  #   a simulated slowly increasing steer test (S7.6); "a_y": the 7-DOF car with
+                                  #   the a_y of the single-track stand-in (plant.manoeuvre)
 
     [longitudinal]                # optional, default type = "none" (a_x = 0)
     type = "constant"             # a_x = a_x_m_s2 for t >= start_s; an inertial load only: the road is still
@@ -157,6 +162,8 @@ RANDOM_ROAD_TYPES: tuple[str, ...] = ("iso8608",)
 ISO8608_GD_N0: dict[str, float] = {"A": 16e-6, "B": 64e-6, "C": 256e-6, "D": 1024e-6, "E": 4096e-6}
 ISO8608_CLASSES: tuple[str, ...] = tuple(ISO8608_GD_N0)
 LATERAL_TYPES: tuple[str, ...] = ("none", "sine-dwell", "turn")
+#: how a lateral manoeuvre reaches the car: prescribed a_y (thesis 7-DOF) or steering (two-track model)
+DRIVES: tuple[str, ...] = ("a_y", "steering")
 LONGITUDINAL_TYPES: tuple[str, ...] = ("constant", "none")
 DIRECTIONS: tuple[str, ...] = ("left", "right")
 
@@ -279,6 +286,8 @@ class Turn:
         Duration of each linear a_y ramp, in and out (clothoid entry/exit) [s].
     direction : {"left", "right"}
         Left turn is a_y > 0 (ISO 8855).
+    drive : {"a_y", "steering"}
+        Prescribed a_y on the 7-DOF car, or the two-track car steered by a yaw-rate-tracking driver.
     """
 
     radius_m: float
@@ -286,6 +295,7 @@ class Turn:
     transition_s: float
     angle_deg: float = 180.0
     direction: str = "left"
+    drive: str = "a_y"
     type: ClassVar[str] = "turn"
 
 
@@ -305,6 +315,9 @@ class SineDwell:
         Amplitude as a multiple of the steering angle for 0.3 g steady state (S7.9.3: up to 6.5 A).
     direction : {"left", "right"}
         Direction of the first lobe (FMVSS 126 runs both: counter-clockwise = left first).
+    drive : {"steering", "a_y"}
+        Steering on the two-track car (A from a simulated slowly increasing steer test), or the 7-DOF car with
+        the a_y of the single-track stand-in.
     """
 
     start_s: float
@@ -312,6 +325,7 @@ class SineDwell:
     dwell_s: float = 0.5
     amplitude_factor: float = 6.5
     direction: str = "left"
+    drive: str = "steering"
     type: ClassVar[str] = "sine-dwell"
 
 
@@ -361,6 +375,11 @@ class Scenario:
     lateral: Lateral = field(default_factory=NoLateral)
     longitudinal: Longitudinal = field(default_factory=NoLongitudinal)
     source: str = field(default="<string>", compare=False)
+
+    @property
+    def two_track(self) -> bool:
+        """Whether the car runs the steering-driven two-track model (a lateral manoeuvre with drive "steering")."""
+        return getattr(self.lateral, "drive", "a_y") == "steering"
 
     @property
     def speed_m_s(self) -> float:
@@ -535,19 +554,20 @@ def _lateral(t: _Table | None, speed_m_s: float) -> Lateral:
         return NoLateral()
     if "type" not in t.data:
         t.only(("type", "radius_m", "angle_deg", "start_s", "transition_s", "direction", "frequency_hz",
-                "dwell_s", "amplitude_factor"))
+                "dwell_s", "amplitude_factor", "drive"))
     kind = t.string("type", choices=LATERAL_TYPES, what="lateral type")
     if kind == "none":
         t.only(("type",))
         return NoLateral()
     if kind == "turn":
-        t.only(("type", "radius_m", "angle_deg", "start_s", "transition_s", "direction"))
+        t.only(("type", "radius_m", "angle_deg", "start_s", "transition_s", "direction", "drive"))
         turn = Turn(
             radius_m=t.number("radius_m", minimum=0.0, strict=True),
             angle_deg=t.number("angle_deg", 180.0, minimum=0.0, strict=True),
             start_s=t.number("start_s", minimum=0.0),
             transition_s=t.number("transition_s", minimum=0.0),
             direction=t.string("direction", "left", choices=DIRECTIONS, what="direction"),
+            drive=t.string("drive", "a_y", choices=DRIVES, what="drive"),
         )
         # Each linear a_y ramp turns the heading by (v/R) * transition_s / 2; both together must fit the angle.
         transitions_deg = math.degrees(speed_m_s / turn.radius_m * turn.transition_s)
@@ -555,13 +575,14 @@ def _lateral(t: _Table | None, speed_m_s: float) -> Lateral:
             raise t.fail("transition_s", f"the two transitions alone turn {transitions_deg:.1f} deg, more than "
                                          f"angle_deg = {turn.angle_deg:g}; shorten them")
         return turn
-    t.only(("type", "start_s", "frequency_hz", "dwell_s", "amplitude_factor", "direction"))
+    t.only(("type", "start_s", "frequency_hz", "dwell_s", "amplitude_factor", "direction", "drive"))
     return SineDwell(
         start_s=t.number("start_s", minimum=0.0),
         frequency_hz=t.number("frequency_hz", 0.7, minimum=0.0, strict=True),
         dwell_s=t.number("dwell_s", 0.5, minimum=0.0),
         amplitude_factor=t.number("amplitude_factor", 6.5, minimum=0.0, strict=True),
         direction=t.string("direction", "left", choices=DIRECTIONS, what="direction"),
+        drive=t.string("drive", "steering", choices=DRIVES, what="drive"),
     )
 
 

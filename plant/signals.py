@@ -27,10 +27,14 @@ STATE_NAMES: list[str] = (
 )
 
 # --- road / manoeuvre signals (outputs of the road FMU, inputs of the vehicle) ---------------------
+# a_x, a_y: the prescribed accelerations (thesis 7-DOF mode); steer: road-wheel angle [rad], positive left
+# (drives the two-track mode); speed: the scenario's constant forward speed [m/s].
 ROAD_Z: list[str] = per_corner("road_z")
 ROAD_V: list[str] = per_corner("road_v")
 MANOEUVRE: list[str] = ["a_x", "a_y", "steer"]
-ROAD_OUTPUTS: list[str] = ROAD_Z + ROAD_V + MANOEUVRE
+ROAD_OUTPUTS: list[str] = ROAD_Z + ROAD_V + MANOEUVRE + ["speed"]
+# the driver's feedback (closed-loop steering of a turn): the car's yaw rate
+ROAD_INPUTS: list[str] = ["yaw_rate"]
 
 # --- actuator commands (outputs of every controller, inputs of the vehicle) -----------------------
 DAMPER_COMMANDS: list[str] = per_corner("c_cmd")
@@ -38,7 +42,7 @@ ARB_COMMANDS: list[str] = ["arb_cmd_front", "arb_cmd_rear"]
 COMMANDS: list[str] = DAMPER_COMMANDS + ARB_COMMANDS
 
 # --- vehicle inputs --------------------------------------------------------------------------------
-VEHICLE_INPUTS: list[str] = COMMANDS + ROAD_Z + ROAD_V + ["a_x", "a_y"]
+VEHICLE_INPUTS: list[str] = COMMANDS + ROAD_Z + ROAD_V + ["a_x", "a_y", "steer", "speed"]
 
 # --- vehicle outputs (what is recorded and what metrics read) -------------------------------------
 BODY_OUTPUTS: list[str] = [
@@ -46,6 +50,14 @@ BODY_OUTPUTS: list[str] = [
     "roll", "roll_rate", "roll_acc",
     "pitch", "pitch_rate", "pitch_acc",
 ]
+# handling (two-track mode; in the prescribed-a_y mode a_x_cg, a_y_cg equal the inputs and the rest is zero):
+# acceleration of the centre of gravity in vehicle axes, yaw rate, side-slip angle beta = atan(v_y / v_x) [rad],
+# heading yaw [rad], lateral position of the CG in the road frame [m], lateral tyre force and slip angle per wheel
+HANDLING_OUTPUTS: list[str] = (
+    ["a_x_cg", "a_y_cg", "yaw_rate", "side_slip", "yaw", "lateral_position"]
+    + per_corner("tire_fy")
+    + per_corner("slip_angle")
+)
 VEHICLE_OUTPUTS: list[str] = (
     BODY_OUTPUTS
     + per_corner("wheel_z")
@@ -56,7 +68,10 @@ VEHICLE_OUTPUTS: list[str] = (
     + per_corner("damper_f")
     + ["arb_f_front", "arb_f_rear"]
     + per_corner("tire_f")
+    + HANDLING_OUTPUTS
 )
 
 # --- controller measurements: the 14 states, the deflection velocities, a_x and a_y (thesis 1.4) ---
+# a_x, a_y are measured on the car: the vehicle's a_x_cg, a_y_cg (MEASURED_ACCELERATIONS)
+MEASURED_ACCELERATIONS: dict[str, str] = {"a_x": "a_x_cg", "a_y": "a_y_cg"}
 MEASUREMENTS: list[str] = STATE_NAMES + per_corner("defl_rate") + ["a_x", "a_y"]

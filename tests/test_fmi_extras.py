@@ -59,7 +59,7 @@ def test_vehicle_excitation_has_the_bump_and_varying_commands(built_fmus):
     assert np.argmax(inputs["road_z_rl"]) > np.argmax(inputs["road_z_fl"])  # rear delayed
     assert np.ptp(inputs["c_cmd_fl"]) > 0 and np.ptp(inputs["a_y"]) > 0
     road = read_csv(built_fmus / "Road_in.csv")
-    assert road.dtype.names == ("time",)
+    assert road.dtype.names == ("time", "yaw_rate") and np.all(road["yaw_rate"] == 0.0)  # no driver on two-bumps
 
 
 # ---- FMU state -------------------------------------------------------------------------------------

@@ -22,9 +22,10 @@ def params():
     return load_params()
 
 
-def _inputs(p, *, c=None, arb=(0.0, 0.0), road_z=(0.0,) * 4, road_v=(0.0,) * 4, a_x=0.0, a_y=0.0):
+def _inputs(p, *, c=None, arb=(0.0, 0.0), road_z=(0.0,) * 4, road_v=(0.0,) * 4, a_x=0.0, a_y=0.0, steer=0.0,
+            speed=20.0):
     c = [p.c_nominal] * 4 if c is None else list(c)
-    return c + list(arb) + list(road_z) + list(road_v) + [a_x, a_y]
+    return c + list(arb) + list(road_z) + list(road_v) + [a_x, a_y, steer, speed]
 
 
 def _out(name):
@@ -248,7 +249,7 @@ def test_bump_stop_engages_in_deep_compression(params):
 
 
 def test_input_and_output_lists_match_the_model():
-    assert len(VEHICLE_INPUTS) == 16
+    assert len(VEHICLE_INPUTS) == 18
     p = load_params()
     car = EvaluationVehicle(p)
     assert len(car.outputs(_inputs(p))) == len(VEHICLE_OUTPUTS)

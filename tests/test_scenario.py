@@ -1,6 +1,8 @@
 """Scenario files (plant.scenario, cosim.catalogue) and the manoeuvre signals they drive (plant.manoeuvre)."""
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from pathlib import Path
 
@@ -55,7 +57,8 @@ ISO_BUILTINS = ["iso8608-a-100", "iso8608-b-80", "iso8608-c-60", "iso8608-d-40",
 
 
 def test_builtins_are_the_four_thesis_cases_and_one_iso8608_road_per_class():
-    assert sorted(builtin_scenarios()) == ISO_BUILTINS + ["ramp", "sine-dwell", "turn-180", "two-bumps"]
+    assert sorted(builtin_scenarios()) == ISO_BUILTINS + ["ramp", "sine-dwell", "turn-180", "turn-180-steer",
+                                                          "two-bumps"]
 
 
 @pytest.mark.parametrize("name", sorted(builtin_scenarios()))
@@ -300,9 +303,14 @@ def test_right_turn_mirrors_left_turn():
 
 # --- manoeuvre: sine with dwell (section 6.5, FMVSS 126 S7.9) ----------------------------------------------------
 
+def _prescribed(scenario):
+    """The scenario with its lateral manoeuvre as prescribed a_y (the 7-DOF mode with the single-track stand-in)."""
+    return dataclasses.replace(scenario, lateral=dataclasses.replace(scenario.lateral, drive="a_y"))
+
+
 @pytest.fixture(scope="module")
 def sine_dwell() -> Manoeuvre:
-    return Manoeuvre(resolve_scenario("sine-dwell"), SUV, SUV.wheelbase_m)
+    return Manoeuvre(_prescribed(resolve_scenario("sine-dwell")), SUV, SUV.wheelbase_m)
 
 
 def test_sine_dwell_steering_timing_follows_fmvss126(sine_dwell):
@@ -334,7 +342,7 @@ def test_sine_dwell_amplitude_is_factor_times_the_03g_angle(sine_dwell):
     v = sine_dwell.scenario.speed_m_s
     assert SUV.lateral_acceleration_gain(v) * lat.steer_03g_rad == pytest.approx(0.3 * STANDARD_GRAVITY)
     assert lat.steer_amplitude_rad == pytest.approx(6.5 * lat.steer_03g_rad, rel=1e-12)
-    mirrored = SineDwell(start_s=1.0, direction="right")
+    mirrored = SineDwell(start_s=1.0, direction="right", drive="a_y")
     m = Manoeuvre(Scenario("r", 80.0, 3.0, lateral=mirrored), SUV, SUV.wheelbase_m)
     assert m.lateral.steer_amplitude_rad == pytest.approx(-lat.steer_amplitude_rad)
 
@@ -367,7 +375,7 @@ def test_sine_dwell_a_y_is_bounded_by_mu_g_and_the_car_does_not_spin(sine_dwell)
 def test_limit_neutral_single_track_spins_and_stays_bounded():
     # With equal friction on both axles the stand-in is limit-neutral and spins at 6.5 A (see plant.manoeuvre).
     neutral = SingleTrack(**{**SUV.__dict__, "front_grip_ratio": 1.0})
-    m = Manoeuvre(resolve_scenario("sine-dwell"), neutral, neutral.wheelbase_m)
+    m = Manoeuvre(_prescribed(resolve_scenario("sine-dwell")), neutral, neutral.wheelbase_m)
     spec = m.scenario.lateral
     r1, _ = fmvss126_yaw_ratios(m.lateral.response, start_s=spec.start_s, frequency_hz=spec.frequency_hz,
                                 dwell_s=spec.dwell_s)

@@ -56,7 +56,7 @@ def test_export_validates_and_reads_back_with_fmpy(exported):
     road_params = {p.name: p for b in comps["road"].parameterBindings for s in b.parameterValues for p in s.parameters}
     assert road_params["scenario"].type == "String"
     assert road_params["scenario"].value == scenario_path("ramp").read_text()
-    assert len(ssd.system.connections) == 36
+    assert len(ssd.system.connections) == 39  # road->vehicle 12, vehicle->controller 20, controller->vehicle 6, vehicle->road 1
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
           "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
     exp = root.find("ssd:DefaultExperiment", ns)
