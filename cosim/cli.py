@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Sequence
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
+DEFAULT_NATIVE_DIR = Path("build") / "native"  # native (C, Python-free) controller FMUs, fmus.native
 DEFAULT_CACHE_DIR = Path("build") / "synthesis"
 
 
@@ -76,6 +77,31 @@ def build_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: 
     return [Path(line) for line in proc.stdout.split()]
 
 
+def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False) -> list[Path]:
+    """Build the native (C) controller FMUs into ``out_dir`` in a subprocess (``python -m fmus.build --native``)."""
+    command = [sys.executable, "-m", "fmus.build", "--native", "--out", str(out_dir), "--cache-dir", str(cache_dir)]
+    proc = subprocess.run(command + (["--if-stale"] if if_stale else []), capture_output=True, text=True)
+    if proc.returncode != 0:
+        last = (proc.stderr.strip().splitlines() or ["unknown error"])[-1]
+        raise UsageError(f"building the native FMUs failed: {last}")
+    return [Path(line) for line in proc.stdout.split()]
+
+
+def _with_native_controller(fmu_dir: Path, native_dir: Path, controller: str, folder: Path) -> Path:
+    """``folder`` with links to every FMU of ``fmu_dir``, the controller's replaced by its native FMU."""
+    from .components import CONTROLLERS
+
+    name = f"{CONTROLLERS[controller].model_identifier}.fmu"
+    native = native_dir / name
+    if not native.is_file():
+        raise UsageError(f"no native FMU {native} for controller '{controller}'")
+    for fmu in fmu_dir.glob("*.fmu"):
+        if fmu.name != name:
+            (folder / fmu.name).symlink_to(fmu.resolve())
+    (folder / name).symlink_to(native.resolve())
+    return folder
+
+
 def _parse_params(pairs: Sequence[str]) -> dict[str, str]:
     params: dict[str, str] = {}
     for pair in pairs or []:
@@ -103,7 +129,11 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    for path in build_fmus(Path(args.out), Path(args.cache_dir)):
+    if args.native:
+        paths = build_native_fmus(Path(args.out or DEFAULT_NATIVE_DIR), Path(args.cache_dir))
+    else:
+        paths = build_fmus(Path(args.out or DEFAULT_FMU_DIR), Path(args.cache_dir))
+    for path in paths:
         print(path)
     return 0
 
@@ -135,7 +165,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
     ensure_fmus(Path(args.fmu_dir), [args.controller])
-    run = _run_one(source, args.controller, args, Path(args.out), f"{source.name}/{args.controller}")
+    if args.native:  # the controller's native FMU with the vehicle and road FMUs of --fmu-dir
+        import tempfile
+
+        native_dir = Path(args.native_dir)
+        build_native_fmus(native_dir, if_stale=True)
+        with tempfile.TemporaryDirectory(prefix="cosim_native_") as tmp:
+            args.fmu_dir = str(_with_native_controller(Path(args.fmu_dir), native_dir, args.controller, Path(tmp)))
+            run = _run_one(source, args.controller, args, Path(args.out), f"{source.name}/{args.controller} (native)")
+    else:
+        run = _run_one(source, args.controller, args, Path(args.out), f"{source.name}/{args.controller}")
     m = run.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
           f"W_k vertical {m['iso2631']['vertical_acc_wk_m_s2']:.4g} m/s2, "
@@ -287,11 +326,18 @@ def cmd_metrics(args: argparse.Namespace) -> int:
         raise UsageError(f"{path}: {exc}") from None
     p = load_params()
     t = result["time"]
-    out = m.compute_metrics(result, scenario=args.scenario, controller=args.controller,
-                            step_size_s=float(t[1] - t[0]) if len(t) > 1 else math.nan,
-                            stop_time_s=float(t[-1]), c_min=p.damper_c_min, c_max=p.damper_c_max,
-                            arb_force_limit=p.arb_force_max if args.active_arb else math.inf,
-                            wall_time_s=math.nan, partial=False)
+    lateral = None  # a built-in or file scenario gives the handling block its manoeuvre timing
+    if args.scenario != "unknown":
+        from .experiment import load_scenario_source
+        lateral = load_scenario_source(args.scenario).scenario.lateral
+    try:
+        out = m.compute_metrics(result, scenario=args.scenario, controller=args.controller,
+                                step_size_s=float(t[1] - t[0]) if len(t) > 1 else math.nan,
+                                stop_time_s=float(t[-1]), c_min=p.damper_c_min, c_max=p.damper_c_max,
+                                arb_force_limit=p.arb_force_max if args.active_arb else math.inf,
+                                wall_time_s=math.nan, partial=False, lateral=lateral)
+    except ValueError as exc:
+        raise UsageError(f"{path}: {exc}") from None
     print(json.dumps(strict_json(out), indent=2))
     return 0
 
@@ -338,9 +384,10 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    files = [Path(f) for f in args.fmus] or sorted(Path(args.fmu_dir).glob("*.fmu"))
+    folder = Path(args.native_dir) if args.native else Path(args.fmu_dir)
+    files = [Path(f) for f in args.fmus] or sorted(folder.glob("*.fmu"))
     if not files:
-        raise UsageError(f"no FMUs given and none found in {args.fmu_dir} (run 'cosim build' first)")
+        raise UsageError(f"no FMUs given and none found in {folder} (run 'cosim build{' --native' if args.native else ''}' first)")
     bad = 0
     for f in files:
         if not f.is_file():
@@ -366,7 +413,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_list)
 
     p = sub.add_parser("build", help="build all FMUs")
-    p.add_argument("--out", default=str(DEFAULT_FMU_DIR), help="output folder (default build/fmus)")
+    p.add_argument("--out", default=None, help="output folder (default build/fmus; with --native build/native)")
+    p.add_argument("--native", action="store_true",
+                   help="build the native (C, Python-free) controller FMUs instead, with the system C compiler")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache (default build/synthesis)")
     p.set_defaults(func=cmd_build)
 
@@ -383,6 +432,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=None, help="built-in name or path of a scenario .toml file")
     p.add_argument("--controller", default=None, help="controller name (see 'cosim list')")
     run_options(p)
+    p.add_argument("--native", action="store_true",
+                   help="use the controller's native (C) FMU from --native-dir (built if missing or stale)")
+    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR), help="folder of the native controller FMUs")
     p.add_argument("--ssp", default=None, metavar="FILE.ssp",
                    help="run this SSP 1.0 system instead (step and stop time from the archive unless given); "
                         "writes OUT/result.csv with component.variable columns")
@@ -421,8 +473,10 @@ def make_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_synthesize)
 
     p = sub.add_parser("validate", help="validate FMUs with fmpy (non-zero exit on any problem)")
-    p.add_argument("fmus", nargs="*", help="FMU files (default: every FMU in --fmu-dir)")
+    p.add_argument("fmus", nargs="*", help="FMU files (default: every FMU in --fmu-dir, or --native-dir with --native)")
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR))
+    p.add_argument("--native", action="store_true", help="validate the native controller FMUs of --native-dir")
+    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR))
     p.set_defaults(func=cmd_validate)
     return parser
 
