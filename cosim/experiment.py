@@ -182,7 +182,7 @@ def run_scenario(source: ScenarioSource, controller: str, *, fmu_dir: str | Path
         c_min=vehicle_params.damper_c_min, c_max=vehicle_params.damper_c_max,
         # a passive torsion bar is not an actuator: its force has no actuator limit to violate
         arb_force_limit=vehicle_params.arb_force_max if entry.active_arb else math.inf,
-        wall_time_s=wall, partial=run.partial) if len(result) >= 2 else _empty_metrics(source.name, controller, step_size, stop, wall)
+        wall_time_s=wall, partial=run.partial, lateral=source.scenario.lateral) if len(result) >= 2 else _empty_metrics(source.name, controller, step_size, stop, wall)
     if run.error:
         metrics["run"]["error"] = run.error
     out = RunOutput(source.name, controller, result, metrics, run.partial, run.error,

@@ -68,6 +68,7 @@ import numpy as np
 from scipy import signal
 
 from plant.signals import per_corner
+from .handling import handling_metrics
 
 __all__ = [
     "AXIS_FACTORS",
@@ -562,6 +563,7 @@ def compute_metrics(
     arb_force_limit: float,
     wall_time_s: float,
     partial: bool,
+    lateral=None,
 ) -> dict:
     """All metrics of one run, in the json-serialisable shape written to ``metrics.json``.
 
@@ -581,6 +583,9 @@ def compute_metrics(
         Wall-clock duration of the run, s.
     partial : bool
         True when the run stopped before ``stop_time_s`` (e.g. a simulator error).
+    lateral : plant.scenario lateral manoeuvre, optional
+        A steering-driven manoeuvre adds the ``"handling"`` block (:func:`cosim.handling.handling_metrics`:
+        FMVSS 126 criteria of a sine with dwell, peak a_y / yaw rate / side slip, smallest tyre load).
 
     Returns
     -------
@@ -611,7 +616,7 @@ def compute_metrics(
 
     simulated = float(time[-1] - time[0])
     wall = float(wall_time_s)
-    return {
+    out = {
         "scenario": str(scenario),
         "controller": str(controller),
         "step_size_s": float(step_size_s),
@@ -629,6 +634,10 @@ def compute_metrics(
             "sample_rate_hz": fs,
         },
     }
+    handling = handling_metrics(result, lateral)
+    if handling is not None:
+        out["handling"] = handling
+    return out
 
 
 # --------------------------------------------------------------------------------------------

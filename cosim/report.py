@@ -910,6 +910,10 @@ def write_comparison_report(
         lines += ["## Summary: roll-angle RMS improvement vs passive [%], ours / thesis", ""]
         lines += _md_table(["Scenario"] + [_md_label(c) for c in summary_ctrls], rows)
         lines += _targets_section(groups, summary_ctrls)
+    from cosim import report_handling  # imports this module: loaded on first use
+
+    lines += report_handling.baselines_section(groups)
+    lines += report_handling.handling_section(groups)
 
     for s, by_ctrl in groups.items():
         lines += [f"## {_scenario_title(s)}", ""]
@@ -941,6 +945,7 @@ def write_comparison_report(
 
         if figures:
             figs = _comparison_figures(list(by_ctrl.values()), out_dir / "figures")
+            figs += report_handling.handling_figures(by_ctrl, s, out_dir / "figures")
             lines += ["### (e) Figures", ""]
             lines += _figure_lines(figs, out_dir) if figs else ["No recorded signals to plot.", ""]
 
