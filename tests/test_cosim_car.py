@@ -38,8 +38,8 @@ def reference():
     commands = [p.c_nominal] * 4 + [0.0, 0.0]  # the passive controller's constant law
 
     def rhs(t, x):
-        a_x, a_y, _ = manoeuvre.sample(t)
-        return car.derivatives(x, commands + road.sample(t) + [a_x, a_y])
+        a_x, a_y, steer = manoeuvre.sample(t)
+        return car.derivatives(x, commands + road.sample(t) + [a_x, a_y, steer, source.scenario.speed_m_s])
 
     t_eval = np.arange(0.0, STOP + 1e-9, 0.004)
     sol = solve_ivp(rhs, (0.0, STOP), car.state, method="DOP853", rtol=1e-10, atol=1e-12, t_eval=t_eval,
