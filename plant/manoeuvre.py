@@ -1,32 +1,35 @@
 """Driver inputs: longitudinal and lateral acceleration and road-wheel steering angle as functions of time.
 
-The vehicle plant takes ``a_x`` and ``a_y`` as inertial loads on the body (thesis ch. 4); ``steer`` is recorded
-for the report. Signs follow ISO 8855 (see :mod:`plant.signals`): a_y and steer positive to the left.
+Two ways a lateral manoeuvre reaches the car (the scenario's ``drive``, :mod:`plant.scenario`):
 
-* ``turn`` (thesis Table 6.1): a_y rises linearly from 0 to ``v²/R`` over ``transition_s`` (clothoid entry), is
-  held, and falls linearly back to 0 (clothoid exit). The hold is chosen so that the heading change
-  ``∫ a_y / v dt = (v/R)(transition_s + hold)`` equals ``angle_deg``. The steering is the steady-state road-wheel
-  angle of the linear single-track model for the instantaneous curvature ``κ = a_y / v²``:
-  ``δ = L κ + K_us a_y`` (kinematic Ackermann term plus understeer).
+* ``drive = "a_y"`` (the thesis's 7-DOF comparison): a_y is prescribed and acts on the body as the inertial load
+  M h a_y; ``steer`` is only recorded;
+* ``drive = "steering"``: no a_y is prescribed (the output ``a_y`` is 0); the two-track car
+  (:class:`plant.vehicle.EvaluationVehicle` with ``two_track``) is steered by ``steer`` and makes its own a_y.
+
+Signs follow ISO 8855 (see :mod:`plant.signals`): a_y and steer positive to the left.
+
+* ``turn`` (thesis Table 6.1): the reference a_y rises linearly from 0 to ``v²/R`` over ``transition_s`` (clothoid
+  entry), is held, and falls linearly back to 0 (clothoid exit). The hold is chosen so that the heading change
+  ``∫ a_y / v dt = (v/R)(transition_s + hold)`` equals ``angle_deg``. The feedforward steering is the steady-state
+  road-wheel angle of the linear single-track model for the instantaneous curvature ``κ = a_y / v²``:
+  ``δ = L κ + K_us a_y``; a steering-driven turn adds a :class:`YawRateDriver` that tracks the path's yaw rate.
 * ``sine-dwell`` (thesis section 6.5, FMVSS 126 S7.9): the road-wheel angle is a 0.7 Hz sine; at its second peak
   (3/4 period) it is held for ``dwell_s`` (500 ms), then the last quarter cycle is completed back to zero
-  (S7.9.1, Figure 1 of the standard). Its amplitude is ``amplitude_factor × δ_0.3g`` (S7.9.3, up to 6.5 A), where
-  ``δ_0.3g`` is the road-wheel angle giving 0.3 g in steady state in the *linear* single-track model at the
-  scenario speed (S7.6 determines A from a slowly increasing steer test on the real car). ``a_y`` is the response
-  of a single-track (bicycle) model (:class:`SingleTrack`) driven by that steering, integrated once at
-  construction with fixed-step RK4 at 1 ms and sampled by index arithmetic afterwards.
+  (S7.9.1, Figure 1 of the standard). Its amplitude is ``amplitude_factor × A`` (S7.9.3, up to 6.5 A). Steering
+  driven, A is the road-wheel angle for 0.3 g of a simulated slowly increasing steer test of the passive two-track
+  car (S7.6, :mod:`plant.fmvss126`); with prescribed a_y, A is that of the linear single-track model, and a_y is
+  the response of a single-track stand-in (:class:`SingleTrack`) integrated once at construction with RK4 at 1 ms.
 * ``longitudinal`` ``constant``: a_x is a step to ``a_x_m_s2`` at ``start_s`` (the road is still travelled at
   the scenario's constant speed).
 
-The single-track model is a **stand-in** until the Pacejka two-track vehicle model arrives (issue 4): linear
-cornering stiffness per axle, with each axle force smoothly saturated at its static friction limit,
+The single-track stand-in has linear cornering stiffness per axle (those of the Magic Formula tyres at the static
+loads), with each axle force smoothly saturated at its static friction limit,
 ``F = μ_i F_z,i tanh(C_i α_i / (μ_i F_z,i))``, so that ``|a_y| < μ g`` always. With the same μ on both axles this
-model is exactly *limit-neutral* (in steady state both axles reach the utilisation ``a_y / μ g`` together) and it
-spins in the 6.5 A sine with dwell for any cornering stiffnesses; production cars are limit-understeering because
-the front axle loses more grip to lateral load transfer (tyre load sensitivity, front roll-stiffness share above
-one half). The stand-in lumps that into ``front_grip_ratio`` (``μ_f = front_grip_ratio · μ``, default 0.9), which
-leaves the linear range untouched. :func:`fmvss126_yaw_ratios` checks the S5.2.1/S5.2.2 lateral stability
-criteria on a response, to see whether a parameter set spins.
+model is exactly *limit-neutral* and spins in the 6.5 A sine with dwell; ``front_grip_ratio`` (``μ_f =
+front_grip_ratio · μ``, default 0.9, the same calibration as the two-track car's front friction scale) makes it
+limit-understeer and leaves the linear range untouched. :func:`fmvss126_yaw_ratios` checks the S5.2.1/S5.2.2
+lateral stability criteria on its response.
 """
 from __future__ import annotations
 
