@@ -70,6 +70,7 @@ def num(x: float) -> str:
 
 
 def c_ident(name: str) -> str:
+    """A signal name as a C macro suffix (``defl_rate_fl`` -> ``DEFL_RATE_FL``)."""
     return name.upper().replace("-", "_")
 
 
@@ -88,10 +89,12 @@ def c_array(name: str, values, comment: str) -> str:
 
 
 def c_scalar(name: str, value: float, comment: str) -> str:
+    """``static const double name = value; /* comment */``."""
     return f"static const double {name} = {num(value)}; /* {comment} */\n"
 
 
 def _index_defines() -> str:
+    """``#define Y_<input> <vr>`` and ``#define U_<output> <offset>`` for readable indexing in law.c."""
     lines = ["/* inputs (value references 0..19, plant.signals.MEASUREMENTS) */"]
     lines += [f"#define Y_{c_ident(n)} {i}" for i, n in enumerate(MEASUREMENTS)]
     lines += ["/* outputs, offsets from the first output (plant.signals.COMMANDS) */"]
