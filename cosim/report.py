@@ -461,6 +461,9 @@ def _run_figures(run: RunRecord, out_dir: Path) -> list[tuple[Path, str]]:
         p = fn(run, out_dir / f"{stem}_{suffix}.png", f"{caption}: {head}")
         if p is not None:
             made.append((p, caption))
+    from cosim import report_handling  # imports this module: loaded on first use
+
+    made += report_handling.handling_figures({run.controller: run}, run.scenario, out_dir, stem=stem)
     return made
 
 
@@ -792,6 +795,9 @@ def write_run_report(run: RunRecord, out_dir: str | os.PathLike[str]) -> Path:
         ["c_max [N·s/m]", _fmt(_get(m, "constraint", "damper_c_max"))],
         ["Violations", _fmt(_get(m, "constraint", "violations"), 6)],
     ])
+    from cosim import report_handling
+
+    lines += report_handling.handling_section({run.scenario: {run.controller: run}})
     lines += ["## Figures", ""]
     lines += _figure_lines(figs, out_dir) if figs else ["No recorded signals to plot.", ""]
     path = out_dir / "report.md"

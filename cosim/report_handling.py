@@ -79,7 +79,7 @@ def handling_section(groups: Mapping[str, Mapping[str, base.RunRecord]]) -> list
                   "the yaw-rate ratios are signed (negative: the car has turned back), the lateral displacement "
                   "is the double integral of a_y from the begin of steer (FMVSS 126 S7.11.3).", ""]
         lines += base._md_table(head, rows)
-        if fmvss and "passive" in runs:
+        if fmvss and "passive" in runs and len(runs) > 1:
             ph = _handling(runs["passive"])
             verdicts = []
             for c, r in runs.items():
@@ -96,13 +96,15 @@ def handling_section(groups: Mapping[str, Mapping[str, base.RunRecord]]) -> list
     return lines
 
 
-def handling_figures(by_ctrl: Mapping[str, base.RunRecord], scenario: str, out_dir: Path) -> list[tuple[Path, str]]:
+def handling_figures(by_ctrl: Mapping[str, base.RunRecord], scenario: str, out_dir: Path,
+                     stem: str | None = None) -> list[tuple[Path, str]]:
     """Yaw rate, a_y, side slip and steer (thesis Figs. 6.24, 6.25), and the lateral and normal tyre force per wheel
-    (thesis Fig. A.14), controllers overlaid; only for runs with handling metrics."""
+    (thesis Fig. A.14), controllers overlaid; only for runs with handling metrics.  Files
+    ``<stem>_handling.png``, ``<stem>_tire_fy.png``, ``<stem>_tire_f.png`` (stem: the scenario by default)."""
     runs = {c: r for c, r in by_ctrl.items() if _handling(r)}
     if not runs:
         return []
-    stem = base._slug(scenario)
+    stem = base._slug(stem or scenario)
     made = []
     fig, axes = base._new_fig(2, 2)
     panels = (("yaw_rate", "Yaw rate", "deg/s", _DEG), ("a_y_cg", "Lateral acceleration", "m/s²", 1.0),

@@ -276,3 +276,38 @@ def test_targets_section_marks_met_and_missed(tmp_path):
     assert cells[2].startswith("met (75.0 % vs 51.06")  # roll: 75 % beats the thesis's 51.06 %
     assert cells[3].startswith("MISSED (16.7 % vs 36.87")  # roll rate improved, but less than the thesis
     assert cells[4].startswith("met") and cells[5].startswith("MISSED")
+
+
+def _handling_block(ratio_1: float, share: float, side_slip: float) -> dict:
+    ok = ratio_1 <= 0.35
+    return {"yaw_rate_ratio_1_00s": ratio_1, "yaw_rate_ratio_1_75s": ratio_1 / 2, "lateral_displacement_1_07s_m": 2.5,
+            "fmvss126_pass": ok, "pass_yaw_rate_1_00s": ok, "pass_yaw_rate_1_75s": ratio_1 / 2 <= 0.2,
+            "pass_lateral_displacement": True, "reversal_peak_yaw_rate_deg_s": -40.0,
+            "grip": {"peak_a_y_m_s2": 8.0, "peak_yaw_rate_deg_s": 40.0, "peak_side_slip_deg": side_slip,
+                     "peak_steer_deg": 10.0, "min_tire_normal_load_n": 900.0, "wheel_lift_s": 0.0,
+                     "front_load_transfer_share": share, "final_heading_deg": -20.0}}
+
+
+def test_handling_and_baseline_sections(tmp_path):
+    """A controller that spins where the passive car passes is MISSED with the reason; MIMO vs baselines cells."""
+    sc = "sine-dwell"
+    runs = []
+    for name, vert, h in (("passive", 0.08, _handling_block(-0.05, 0.51, 10.0)),
+                          ("lpv-hinf", 0.05, _handling_block(0.9, 0.42, 60.0)),
+                          ("lqr-ca", 0.03, _handling_block(-0.04, 0.50, 10.0)),
+                          ("skyhook", 0.04, _handling_block(-0.03, 0.49, 10.0))):
+        m = make_metrics(sc, name, rms(2.0, 4.0, 0.5, 1.0, 0.8), iso(vert, 0.05, 0.02))
+        m["handling"] = h
+        runs.append(RunRecord(sc, name, make_result(ALL_COLUMNS), m))
+    text = report.write_comparison_report(runs, tmp_path, figures=True).read_text()
+    assert "## Handling: sine-dwell" in text and "**FAIL**" in text
+    missed = [line for line in text.splitlines() if line.startswith("- MISSED")]
+    assert len(missed) == 1 and "lpv-hinf" in missed[0] and "yaw rate 1.00 s after COS" in missed[0]
+    assert "42 % of the lateral load transfer on the front axle (passive 51 %)" in missed[0]
+    assert "rear tyres lose more grip" in missed[0]
+    baseline_rows = [line for line in text.splitlines() if line.startswith("| sine-dwell |") and "beat" in line]
+    lqr = next(r for r in baseline_rows if "lqr-ca" in r)
+    lpv = next(r for r in baseline_rows if "lpv-hinf" in r)
+    assert "beats all (0.03)" in lqr and "**beaten** (0.05; skyhook 0.04)" in lpv
+    for name in ("sine-dwell_handling.png", "sine-dwell_tire_fy.png", "sine-dwell_tire_f.png"):
+        assert (tmp_path / "figures" / name).read_bytes()[:8] == PNG_MAGIC
