@@ -475,5 +475,8 @@ class Manoeuvre:
         return self.longitudinal.a_x(t), lat.a_y(t), steer
 
     def sample_many(self, t: ArrayLike) -> NDArray[np.float64]:
-        """:meth:`sample` at each time of ``t`` (no driver feedback): an array of shape ``(len(t), 3)``."""
-        return np.array([self.sample(float(tk)) for tk in np.asarray(t, dtype=float).ravel()]).reshape(-1, 3)
+        """The open-loop signals at each time of ``t`` (a turn's driver is neither used nor advanced: its
+        feedforward steering only): an array of shape ``(len(t), 3)``."""
+        lat, lon = self.lateral, self.longitudinal
+        return np.array([(lon.a_x(tk), lat.a_y(tk), lat.steer(tk))
+                         for tk in np.asarray(t, dtype=float).ravel()]).reshape(-1, 3)

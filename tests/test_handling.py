@@ -14,7 +14,7 @@ from cosim.handling import fmvss126_criteria, handling_metrics
 from plant.fmvss126 import STANDARD_GRAVITY, slowly_increasing_steer
 from plant.manoeuvre import SingleTrack
 from plant.params import load_params
-from plant.signals import VEHICLE_INPUTS, VEHICLE_OUTPUTS
+from plant.signals import VEHICLE_OUTPUTS
 from plant.tire import MagicFormulaTire
 from plant.vehicle import EvaluationVehicle
 
@@ -192,8 +192,19 @@ def test_only_steering_driven_runs_have_handling_metrics():
     steered = resolve_scenario("sine-dwell").lateral
     with pytest.raises(ValueError, match="yaw_rate"):
         handling_metrics(np.zeros(3, dtype=[("time", float), ("steer", float)]), steered)
-    assert dataclasses.replace(steered, drive="a_y").drive == "a_y"
-    assert VEHICLE_INPUTS[-2:] == ["steer", "speed"]
+    full = simulate_closed_loop(PassiveController(P), resolve_scenario("sine-dwell"), P, active_arb=False,
+                                stop_time=0.5)
+    assert handling_metrics(full, steered) is not None
+    assert handling_metrics(full, dataclasses.replace(steered, drive="a_y")) is None   # the 7-DOF comparison mode
+
+
+def test_sample_many_does_not_advance_the_turn_driver():
+    from plant.manoeuvre import Manoeuvre
+
+    m = Manoeuvre.for_vehicle(resolve_scenario("turn-180-steer"), P)
+    before = m.sample_many([0.0, 5.0, 10.0])
+    assert m.driver.integral == 0.0 and np.array_equal(before, m.sample_many([0.0, 5.0, 10.0]))
+    assert before[1, 2] == pytest.approx(m.lateral.steer(5.0)) and before[1, 1] == 0.0   # steered: no a_y input
 
 
 # --- through the FMUs and the master ---------------------------------------------------------------------
