@@ -96,6 +96,16 @@ def handling_section(groups: Mapping[str, Mapping[str, base.RunRecord]]) -> list
     return lines
 
 
+def _figure_legend(fig, ax, title: str) -> None:
+    """Title and one legend for all panels, above them (the curves fill the panels)."""
+    fig.suptitle(title, fontsize="medium", y=0.99)
+    handles, labels = ax.get_legend_handles_labels()
+    if handles:
+        fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.955), ncol=4, fontsize="small",
+                   frameon=False)
+    fig.subplots_adjust(top=0.83)
+
+
 def handling_figures(by_ctrl: Mapping[str, base.RunRecord], scenario: str, out_dir: Path,
                      stem: str | None = None) -> list[tuple[Path, str]]:
     """Yaw rate, a_y, side slip and steer (thesis Figs. 6.24, 6.25), and the lateral and normal tyre force per wheel
@@ -116,9 +126,9 @@ def handling_figures(by_ctrl: Mapping[str, base.RunRecord], scenario: str, out_d
                 base._line(ax, base._time(r.result), y, scale, color=base.controller_colour(c),
                            label=base._plot_label(c, r.partial))
         ax.set_title(label, fontsize="medium")
-        base._finish_axes(ax, f"[{unit}]", xlabel="Time [s]", legend=ax is axes[0, 0])
+        base._finish_axes(ax, f"[{unit}]", xlabel="Time [s]", legend=False)
     cap = f"Yaw rate, lateral acceleration, side slip and steer — {scenario} (cf. thesis Fig. 6.24, 6.25)"
-    fig.suptitle(cap, fontsize="medium")
+    _figure_legend(fig, axes[0, 0], cap)
     made.append((base._save(fig, out_dir / f"{stem}_handling.png"), cap))
     for prefix, what in (("tire_fy", "Lateral tyre force"), ("tire_f", "Normal tyre load")):
         fig, axes = base._new_fig(2, 2)
@@ -129,9 +139,9 @@ def handling_figures(by_ctrl: Mapping[str, base.RunRecord], scenario: str, out_d
                     base._line(ax, base._time(r.result), y, 1e-3, color=base.controller_colour(c),
                                label=base._plot_label(c, r.partial))
             ax.set_title(base.CORNER_LABELS[corner], fontsize="medium")
-            base._finish_axes(ax, "[kN]", xlabel="Time [s]", legend=ax is axes[0, 0])
+            base._finish_axes(ax, "[kN]", xlabel="Time [s]", legend=False)
         cap = f"{what} per wheel — {scenario}" + (" (cf. thesis Fig. A.14)" if prefix == "tire_fy" else "")
-        fig.suptitle(cap, fontsize="medium")
+        _figure_legend(fig, axes[0, 0], cap)
         made.append((base._save(fig, out_dir / f"{stem}_{prefix}.png"), cap))
     return made
 
