@@ -163,15 +163,9 @@ def baselines_section(groups: Mapping[str, Mapping[str, base.RunRecord]]) -> lis
             row = [scenario, base._md_label(m)]
             for key, _ in ISO_KEYS:
                 ours = base._as_float(base._get(by_ctrl[m].metrics, "iso2631", key))
-                better = []
-                for b in baselines:
-                    theirs = base._as_float(base._get(by_ctrl[b].metrics, "iso2631", key))
-                    if max(ours, theirs) < 1e-6:
-                        continue
-                    if theirs < ours:
-                        better.append(f"{b} {theirs:.3g}")
-                if max([ours] + [base._as_float(base._get(by_ctrl[b].metrics, "iso2631", key))
-                                 for b in baselines]) < 1e-6:
+                theirs = {b: base._as_float(base._get(by_ctrl[b].metrics, "iso2631", key)) for b in baselines}
+                better = [f"{b} {v:.3g}" for b, v in theirs.items() if v < ours]
+                if max(ours, *theirs.values()) < 1e-6:
                     row.append("n/a (≈ 0)")
                 elif better:
                     row.append(f"**beaten** ({ours:.3g}; " + ", ".join(better) + ")")
