@@ -14,11 +14,11 @@ from controllers import lpv
 from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from cosim.metrics import compute_metrics, improvements
+from cosim.study.metrics import compute_metrics, improvements
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
 
-SCEN = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 
 
 def metrics(result, name, ctrl, p, stop):
@@ -42,7 +42,7 @@ def main() -> None:
     print("verification (5^p grid):", lpv.verify(art, p, 5 if "--full" in sys.argv else 3),
           f"{time.perf_counter() - t:.1f} s")
     for name in ["turn-180", "ramp", "two-bumps", "sine-dwell"]:
-        sc = load_scenario(SCEN / f"{name}.toml")
+        sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
         mp = metrics(simulate_closed_loop(PassiveController(p), sc, p, active_arb=False), name, "passive", p,
                      sc.duration_s)
         c = lpv.LpvHinfController(art, p)

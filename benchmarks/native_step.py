@@ -4,7 +4,7 @@ Prints, for every controller:
 
 * the controller step time (fmi2SetReal of the 20 measurements + fmi2DoStep + fmi2GetReal of the 6 commands),
   median and 99th percentile over ``--steps`` steps (default 10^5), of the pythonfmu FMU and the native FMU
-  through fmpy's ctypes bindings (``cosim.simulator``), and of the native FMU in the plain C host
+  through fmpy's ctypes bindings (``cosim.master.simulator``), and of the native FMU in the plain C host
   (``tests/fixtures/c_host/host.c``, no Python in the process); the inputs cycle through the controller's
   recorded closed-loop measurements (two-bumps, 4 s, pythonfmu controller);
 * the largest relative difference of the native commands from the pythonfmu commands on that recording
@@ -29,10 +29,10 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
-from cosim.catalogue import builtin_scenarios
-from cosim.components import car_system
-from cosim.execution import simulate_system
-from cosim.simulator import Simulator
+from plant.scenarios import builtin_scenarios
+from cosim.study.car import car_system
+from cosim.master.execution import simulate_system
+from cosim.master.simulator import Simulator
 from plant.signals import COMMANDS, MEASUREMENTS
 
 REPO = Path(__file__).resolve().parents[1]

@@ -17,9 +17,10 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from cosim.components import car_system  # noqa: E402
-from cosim.execution import simulate_system  # noqa: E402
-from cosim.experiment import RESULT_COLUMNS, load_scenario_source  # noqa: E402
+from cosim.study.car import car_system  # noqa: E402
+from cosim.master.execution import simulate_system  # noqa: E402
+from cosim.study.experiment import RESULT_COLUMNS
+from cosim.study.spec import load_scenario_source  # noqa: E402
 
 
 def main() -> int:

@@ -21,12 +21,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from controllers import baselines  # noqa: E402
 from controllers.closed_loop import simulate_closed_loop  # noqa: E402
 from controllers.passive import PassiveController  # noqa: E402
-from cosim.metrics import compute_metrics  # noqa: E402
+from cosim.study.metrics import compute_metrics  # noqa: E402
+from plant.scenarios import SCENARIO_DIR  # noqa: E402
 from plant.params import load_params  # noqa: E402
 from plant.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
-SCEN_DIR = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 KEYS = [("rms", "roll_deg"), ("rms", "roll_rate_deg_s"), ("iso2631", "vertical_acc_wk_m_s2"),
         ("iso2631", "roll_acc_we_rad_s2")]
 LAWS = {"skyhook": {}, "skyhook-onoff": {"on_off": True}, "groundhook": {}, "add": {}, "sh-add": {}}
@@ -45,7 +45,7 @@ def values(m):
 def passive(p):
     out = {}
     for s in SCENARIOS:
-        scen = load_scenario(SCEN_DIR / f"{s}.toml")
+        scen = load_scenario(SCENARIO_DIR / f"{s}.toml")
         out[s] = values(metrics(simulate_closed_loop(PassiveController(p), scen, p, active_arb=False), scen,
                                 "passive", p))
     return out
@@ -55,7 +55,7 @@ def run(law, gains, p, scenarios=SCENARIOS):
     name = "skyhook" if law.startswith("skyhook") else law
     out = {}
     for s in scenarios:
-        scen = load_scenario(SCEN_DIR / f"{s}.toml")
+        scen = load_scenario(SCENARIO_DIR / f"{s}.toml")
         ctrl = baselines.make_baseline(name, p, gains=gains, **LAWS[law])
         m = metrics(simulate_closed_loop(ctrl, scen, p, active_arb=True), scen, law, p)
         out[s] = values(m) + [m["constraint"]["violations"]]

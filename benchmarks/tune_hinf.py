@@ -20,7 +20,8 @@ from controllers.closed_loop import simulate_closed_loop  # noqa: E402
 from controllers.generalized_plant import HinfWeights  # noqa: E402
 from controllers.hinf import WEIGHTS, HinfCaController, design  # noqa: E402
 from controllers.passive import PassiveController  # noqa: E402
-from cosim.metrics import compute_metrics, improvements  # noqa: E402
+from cosim.study.metrics import compute_metrics, improvements  # noqa: E402
+from plant.scenarios import SCENARIO_DIR  # noqa: E402
 from plant.params import load_params  # noqa: E402
 from plant.scenario import load_scenario  # noqa: E402
 
@@ -50,7 +51,7 @@ def evaluate(w: HinfWeights, reallocate: bool, p=None, passive_cache=None, anti_
     art = design(p, weights=w)
     out = {"gamma": art.info["gamma"], "synthesis_time_s": art.info["synthesis_time_s"], "scenarios": {}}
     for name in SCENARIOS:
-        sc = load_scenario(ROOT / "cosim" / "scenarios" / f"{name}.toml")
+        sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
         if passive_cache is not None and name in passive_cache:
             mp = passive_cache[name]
         else:

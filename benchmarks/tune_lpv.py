@@ -16,11 +16,11 @@ from pathlib import Path
 from controllers import lpv
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from cosim.metrics import compute_metrics, improvements
+from cosim.study.metrics import compute_metrics, improvements
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
 
-SCEN = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 NAMES = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 PASSIVE_CACHE = Path("/tmp/lpv_tune_passive.json")
 
@@ -36,7 +36,7 @@ def passive_metrics(p) -> dict:
         return json.loads(PASSIVE_CACHE.read_text())
     out = {}
     for name in NAMES:
-        sc = load_scenario(SCEN / f"{name}.toml")
+        sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
         out[name] = metrics(simulate_closed_loop(PassiveController(p), sc, p, active_arb=False), name, "passive",
                             p, sc.duration_s)
     PASSIVE_CACHE.write_text(json.dumps(out, default=float))
@@ -47,7 +47,7 @@ def evaluate(art, p) -> dict:
     mp = passive_metrics(p)
     out = {}
     for name in NAMES:
-        sc = load_scenario(SCEN / f"{name}.toml")
+        sc = load_scenario(SCENARIO_DIR / f"{name}.toml")
         r = simulate_closed_loop(lpv.LpvHinfController(art, p), sc, p, active_arb=True)
         mc = metrics(r, name, "lpv-hinf", p, sc.duration_s)
         imp = improvements(mp[name], mc)

@@ -9,7 +9,6 @@ part of the poles without and with the actuator lags).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 import time
@@ -22,12 +21,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from controllers import lqr  # noqa: E402
 from controllers.closed_loop import simulate_closed_loop  # noqa: E402
 from controllers.passive import PassiveController  # noqa: E402
-from cosim.metrics import compute_metrics, improvements  # noqa: E402
+from cosim.study.metrics import compute_metrics, improvements  # noqa: E402
+from plant.scenarios import SCENARIO_DIR  # noqa: E402
 from plant.params import load_params  # noqa: E402
 from plant.scenario import load_scenario  # noqa: E402
 
 SCENARIOS = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
-SCEN_DIR = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 KEYS = [("rms", "roll_deg"), ("rms", "roll_rate_deg_s"), ("rms", "pitch_deg"), ("rms", "pitch_rate_deg_s"),
         ("iso2631", "vertical_acc_wk_m_s2"), ("iso2631", "roll_acc_we_rad_s2")]
 
@@ -43,7 +42,7 @@ def passive_metrics(p, cache=Path("/tmp/lqr_passive_metrics.json")):
         return json.loads(cache.read_text())
     out = {}
     for s in SCENARIOS:
-        scen = load_scenario(SCEN_DIR / f"{s}.toml")
+        scen = load_scenario(SCENARIO_DIR / f"{s}.toml")
         res = simulate_closed_loop(PassiveController(p), scen, p, active_arb=False)
         out[s] = metrics(res, scen, "passive", p)
     cache.write_text(json.dumps(out))
@@ -60,7 +59,7 @@ def evaluate(weights=None, *, ideal_actuators=False, scenarios=SCENARIOS, verbos
     ref = passive_metrics(p)
     rows = {}
     for s in scenarios:
-        scen = load_scenario(SCEN_DIR / f"{s}.toml")
+        scen = load_scenario(SCENARIO_DIR / f"{s}.toml")
         ctrl = lqr.LqrCaController(art, pv)
         t0 = time.perf_counter()
         res = simulate_closed_loop(ctrl, scen, pv, active_arb=True)

@@ -5,7 +5,11 @@ from typing import Protocol, Sequence
 
 from plant.signals import COMMANDS, MEASUREMENTS
 
-__all__ = ["Controller", "COMMANDS", "MEASUREMENTS"]
+__all__ = ["Controller", "COMMANDS", "MEASUREMENTS", "SAMPLE_TIME_S"]
+
+#: the sample time every controller is designed for and run at [s] (the thesis's 1 ms, 5.5); recorded in each
+#: design artifact and checked by the controller FMUs against the communication step
+SAMPLE_TIME_S = 1e-3
 
 
 class Controller(Protocol):

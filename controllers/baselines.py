@@ -50,6 +50,8 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Sequence
 
+from controllers.base import SAMPLE_TIME_S
+from controllers.catalogue import CONTROLLERS, baselines
 from plant.params import VehicleParams
 from plant.signals import MEASUREMENTS
 
@@ -234,16 +236,12 @@ class ShAddController(_Baseline):
         return self.c_max if hard else self.c_min
 
 
-#: baseline run-time classes by CLI name; ``skyhook`` is the continuous Skyhook (``on_off=True`` for two-state)
-BASELINES: dict[str, type] = {
-    "skyhook": SkyhookController,
-    "groundhook": GroundhookController,
-    "add": AddController,
-    "sh-add": ShAddController,
-}
+#: baseline run-time classes by CLI name (the catalogue's baselines); ``skyhook`` is the continuous Skyhook
+#: (``on_off=True`` for two-state)
+BASELINES: dict[str, type] = {name: globals()[CONTROLLERS[name].runtime] for name in baselines()}
 
 
-def make_baseline(name: str, params: VehicleParams, sample_time: float = 1e-3, **options) -> _Baseline:
+def make_baseline(name: str, params: VehicleParams, sample_time: float = SAMPLE_TIME_S, **options) -> _Baseline:
     """A baseline law by CLI name (``options`` e.g. ``on_off=True`` for the two-state Skyhook, ``gains=``)."""
     return BASELINES[name](params, sample_time, **options)
 

@@ -1,4 +1,5 @@
-"""The designed controllers by CLI name: their design module, run-time class and the cached synthesis.
+"""Design and run-time laws of the catalogued controllers (controllers.catalogue): synthesis with its cache,
+the run-time law of any controller, the robust-stability grid of a design.
 
 Each design module provides ``DESIGN_VERSION``, ``design_inputs(params, sample_time)``, ``design(params,
 sample_time) -> DesignArtifact``, a run-time class, ``linear_closed_loop(artifact, params[, rho])`` and
@@ -8,7 +9,6 @@ from __future__ import annotations
 
 import importlib
 import itertools
-from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
@@ -17,56 +17,62 @@ import numpy as np
 from plant.params import VehicleParams
 
 from .artifact import DesignArtifact, cached_design, inputs_hash, load_artifact
+from .base import SAMPLE_TIME_S, Controller
+from .catalogue import controller, designed
 
 #: design artifacts shipped with the sources (``cosim synthesize --cache-dir controllers/designs`` writes them);
 #: looked up before the user's cache, so a fresh checkout needs no synthesis while the design inputs match
 SHIPPED_DESIGNS = Path(__file__).resolve().parent / "designs"
 
 
-@dataclass(frozen=True)
-class DesignedController:
-    """A controller that needs an offline synthesis."""
-
-    name: str  # CLI name
-    module: str  # design module
-    runtime_class: str  # run-time law class in that module
-    model_identifier: str  # FMU model identifier
-    description: str
-
-
-DESIGNED: dict[str, DesignedController] = {
-    c.name: c
-    for c in (
-        DesignedController("lqr-ca", "controllers.lqr", "LqrCaController", "LqrCa",
-                           "LQR with state-derivative cost (3.5) + control allocation CA1/CA2 (5.3)"),
-        DesignedController("hinf-ca", "controllers.hinf", "HinfCaController", "HinfCa",
-                           "H-infinity (Fig. 3.5, hinfsyn) + control allocation CA1 (5.4.2)"),
-        DesignedController("lpv-hinf", "controllers.lpv", "LpvHinfController", "LpvHinf",
-                           "LPV-H-infinity scheduled on the deflection velocities (5.4.3), polytopic LMI synthesis"),
-    )
-}
-
-
 def design_module(name: str) -> ModuleType:
-    """Import the design module of a controller."""
-    return importlib.import_module(DESIGNED[name].module)
+    """Import the design module of a designed controller.
+
+    Raises
+    ------
+    KeyError
+        ``name`` is not a designed controller of the catalogue.
+    ImportError
+        The module cannot be imported (the message names the module and the cause, e.g. a missing slycot);
+        never swallowed, so a broken design is reported, not silently dropped.
+    """
+    entry = controller(name)
+    if entry.kind != "designed":
+        raise KeyError(f"'{name}' is not a designed controller (designed: {', '.join(designed())})")
+    try:
+        return importlib.import_module(entry.module)
+    except ImportError as exc:
+        raise ImportError(f"design module {entry.module} of controller '{name}' cannot be imported: {exc}") from exc
 
 
-def available() -> dict[str, DesignedController]:
-    """The designed controllers whose design module can be imported (work in progress ones are left out)."""
-    out = {}
-    for name, entry in DESIGNED.items():
-        try:
-            module = importlib.import_module(entry.module)
-        except ImportError:
-            continue
-        if all(hasattr(module, a) for a in ("design", "design_inputs", "DESIGN_VERSION", entry.runtime_class)):
-            out[name] = entry
-    return out
+def make_law(name: str, params: VehicleParams, artifact: DesignArtifact | None = None,
+             sample_time: float = SAMPLE_TIME_S, **options) -> Controller:
+    """The run-time law of any catalogued controller.
+
+    Parameters
+    ----------
+    name
+        CLI name.
+    params
+        Vehicle parameters (actuator limits, and the car a baseline is built for).
+    artifact
+        The design artifact; required for a designed controller, ignored otherwise.
+    sample_time
+        Sample time [s]; a designed controller runs at the sample time of its artifact.
+    options
+        Law options (the catalogue's ``fmu_options``, e.g. ``on_off=True``).
+    """
+    entry = controller(name)
+    if entry.kind == "designed":
+        if artifact is None:
+            raise ValueError(f"controller '{name}' needs its design artifact")
+        return make_controller(name, artifact, params)
+    cls = getattr(importlib.import_module(entry.module), entry.runtime)
+    return cls(params, sample_time, **options)
 
 
 def synthesize(name: str, params: VehicleParams, cache_dir: str | Path, *,
-               sample_time: float = 1e-3) -> tuple[DesignArtifact, Path, bool]:
+               sample_time: float = SAMPLE_TIME_S) -> tuple[DesignArtifact, Path, bool]:
     """The controller's design artifact for ``params``, from the cache or freshly synthesised.
 
     Returns
@@ -82,16 +88,21 @@ def synthesize(name: str, params: VehicleParams, cache_dir: str | Path, *,
     return cached_design(name, inputs, lambda: module.design(params, sample_time), cache_dir)
 
 
-def design_inputs(name: str, params: VehicleParams, sample_time: float = 1e-3) -> dict:
+def design_inputs(name: str, params: VehicleParams, sample_time: float = SAMPLE_TIME_S) -> dict:
     """Everything a controller's design depends on (its cache key)."""
     module = design_module(name)
     return {"controller": name, "design_version": module.DESIGN_VERSION, **module.design_inputs(params, sample_time)}
 
 
-def make_controller(name: str, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3):
-    """The run-time law of a designed controller."""
+def make_controller(name: str, artifact: DesignArtifact, params: VehicleParams) -> Controller:
+    """The run-time law of a designed controller, at the sample time its artifact was designed for."""
     module = design_module(name)
-    return getattr(module, DESIGNED[name].runtime_class)(artifact, params, sample_time)
+    return getattr(module, controller(name).runtime)(artifact, params, artifact_sample_time(artifact))
+
+
+def artifact_sample_time(artifact: DesignArtifact) -> float:
+    """The sample time [s] a design artifact was synthesised for (its recorded design inputs)."""
+    return float(artifact.info["sample_time"])
 
 
 def robust_stability_grid(name: str, artifact: DesignArtifact, params: VehicleParams,

@@ -54,7 +54,9 @@ def ensure_fmus(fmu_dir: Path, controllers: Sequence[str]) -> None:
     A folder made by ``cosim build`` (it has a ``manifest.json``) is rebuilt when the sources changed since;
     a folder of FMUs from elsewhere (no manifest) is used as it is; missing FMUs are built.
     """
-    from .components import CONTROLLERS, ROAD_FMU, VEHICLE_FMU
+    from controllers.catalogue import CONTROLLERS
+
+    from .study.car import ROAD_FMU, VEHICLE_FMU
 
     wanted = [ROAD_FMU, VEHICLE_FMU] + [CONTROLLERS[c].model_identifier for c in controllers]
     if any(not (fmu_dir / f"{n}.fmu").is_file() for n in wanted):
@@ -87,21 +89,6 @@ def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_
     return [Path(line) for line in proc.stdout.split()]
 
 
-def _with_native_controller(fmu_dir: Path, native_dir: Path, controller: str, folder: Path) -> Path:
-    """``folder`` with links to every FMU of ``fmu_dir``, the controller's replaced by its native FMU."""
-    from .components import CONTROLLERS
-
-    name = f"{CONTROLLERS[controller].model_identifier}.fmu"
-    native = native_dir / name
-    if not native.is_file():
-        raise UsageError(f"no native FMU {native} for controller '{controller}'")
-    for fmu in fmu_dir.glob("*.fmu"):
-        if fmu.name != name:
-            (folder / fmu.name).symlink_to(fmu.resolve())
-    (folder / name).symlink_to(native.resolve())
-    return folder
-
-
 def _parse_params(pairs: Sequence[str]) -> dict[str, str]:
     params: dict[str, str] = {}
     for pair in pairs or []:
@@ -114,14 +101,15 @@ def _parse_params(pairs: Sequence[str]) -> dict[str, str]:
 
 # ---------------------------------------------------------------------------------------------------
 def cmd_list(args: argparse.Namespace) -> int:
-    from .catalogue import builtin_scenarios
-    from .components import CONTROLLERS
+    from controllers.catalogue import CONTROLLERS
     from plant.scenario import load_scenario
+    from plant.scenarios import builtin_scenarios
 
     print("scenarios:")
     for name, path in builtin_scenarios().items():
         s = load_scenario(path)
-        print(f"  {name:<14} {s.speed_kmh:5.0f} km/h {s.duration_s:5.1f} s  {s.description.splitlines()[0] if s.description else ''}")
+        first = s.description.splitlines()[0] if s.description else ""
+        print(f"  {name:<14} {s.speed_kmh:5.0f} km/h {s.duration_s:5.1f} s  {first}")
     print("controllers:")
     for name, entry in CONTROLLERS.items():
         print(f"  {name:<14} {entry.description}")
@@ -138,21 +126,47 @@ def cmd_build(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run_one(source, controller: str, args: argparse.Namespace, out_dir: Path | None, label: str):
-    from .experiment import run_scenario
+def _car_fmus(args: argparse.Namespace, controller: str):
+    """The FMU files of a run: the car of ``--fmu-dir`` (see :func:`ensure_fmus`), the controller's native FMU
+    with ``--native``."""
+    from .study.car import CarFmus
 
-    stop = args.stop_time if args.stop_time is not None else source.scenario.duration_s
-    update, close = _progress_bar(stop, label)
+    fmu_dir = Path(args.fmu_dir)
+    if not getattr(args, "native", False):
+        return CarFmus.in_folder(fmu_dir, controller)
+    native_dir = Path(args.native_dir)
+    build_native_fmus(native_dir, if_stale=True)
+    fmus = CarFmus.in_folder(fmu_dir, controller, controller_dir=native_dir)
+    if fmus.missing():
+        raise UsageError(f"no native FMU {fmus.controller} for controller '{controller}'")
+    return fmus
+
+
+def _spec(args: argparse.Namespace, source, controller: str):
+    """The run specification of one (scenario, controller) pair of the command line, checked once."""
+    from .study.spec import make_run_spec
+
+    from controllers.catalogue import SAMPLE_TIME_S
+
+    step = args.step_size if args.step_size is not None else SAMPLE_TIME_S
+    return make_run_spec(source, controller, _car_fmus(args, controller), step_size=step,
+                         stop_time=args.stop_time, params=_parse_params(args.param),
+                         algorithm=getattr(args, "algorithm", "gauss-seidel"))
+
+
+def _run(spec, out_dir: Path | None, label: str):
+    """Run one specification with a progress bar."""
+    from .study.experiment import run
+
+    update, close = _progress_bar(spec.stop_time, label)
     try:
-        return run_scenario(source, controller, fmu_dir=Path(args.fmu_dir), out_dir=out_dir,
-                            step_size=args.step_size, stop_time=args.stop_time,
-                            params=_parse_params(args.param), algorithm=args.algorithm, progress=update)
+        return run(spec, out_dir=out_dir, progress=update)
     finally:
         close()
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from .experiment import controller_names, load_scenario_source
+    from .study.spec import controller_names, load_scenario_source
 
     if args.ssp is not None:
         if args.scenario is not None or args.controller is not None:
@@ -160,27 +174,18 @@ def cmd_run(args: argparse.Namespace) -> int:
         return cmd_run_ssp(args)
     if args.scenario is None or args.controller is None:
         raise UsageError("give --scenario and --controller (or --ssp FILE.ssp)")
-    if args.step_size is None:
-        args.step_size = 1e-3
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
     ensure_fmus(Path(args.fmu_dir), [args.controller])
-    if args.native:  # the controller's native FMU with the vehicle and road FMUs of --fmu-dir
-        import tempfile
-
-        native_dir = Path(args.native_dir)
-        build_native_fmus(native_dir, if_stale=True)
-        with tempfile.TemporaryDirectory(prefix="cosim_native_") as tmp:
-            args.fmu_dir = str(_with_native_controller(Path(args.fmu_dir), native_dir, args.controller, Path(tmp)))
-            run = _run_one(source, args.controller, args, Path(args.out), f"{source.name}/{args.controller} (native)")
-    else:
-        run = _run_one(source, args.controller, args, Path(args.out), f"{source.name}/{args.controller}")
-    m = run.metrics
+    spec = _spec(args, source, args.controller)
+    label = f"{source.name}/{args.controller}" + (" (native)" if args.native else "")
+    record = _run(spec, Path(args.out), label)
+    m = record.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
           f"W_k vertical {m['iso2631']['vertical_acc_wk_m_s2']:.4g} m/s2, "
           f"{m['run']['real_time_factor']:.1f}x real time -> {args.out}")
-    if run.error:
-        print(f"cosim: error: {run.error} (partial results written to {args.out})", file=sys.stderr)
+    if record.error:
+        print(f"cosim: error: {record.error} (partial results written to {args.out})", file=sys.stderr)
         return 1
     return 0
 
@@ -190,9 +195,11 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
     import shutil
     import tempfile
 
-    from .execution import simulate_system
-    from .observers import write_csv
-    from .ssp import load_ssp
+    from controllers.catalogue import SAMPLE_TIME_S
+
+    from .master.execution import simulate_system
+    from .master.results import write_csv
+    from .master.ssp import load_ssp
 
     if args.param:
         raise UsageError("--param does not apply to --ssp runs (the archive's parameter bindings are used)")
@@ -202,7 +209,7 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
     unpack = tempfile.mkdtemp(prefix="cosim_ssp_")
     try:
         system, step, stop = load_ssp(path, unpack_dir=unpack)
-        step = args.step_size if args.step_size is not None else (step if step is not None else 1e-3)
+        step = args.step_size if args.step_size is not None else (step if step is not None else SAMPLE_TIME_S)
         stop = args.stop_time if args.stop_time is not None else stop
         if stop is None:
             raise UsageError(f"{path} has no DefaultExperiment stopTime; give --stop-time")
@@ -228,41 +235,41 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
 
 def cmd_export_ssp(args: argparse.Namespace) -> int:
     """Write the car system of a scenario and controller as an SSP 1.0 archive."""
-    from .components import car_system
-    from .experiment import controller_names, load_scenario_source, split_parameters
-    from .ssp import export_ssp
+    from .master.ssp import export_ssp
+    from .study.spec import controller_names, load_scenario_source
 
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
-    fmu_dir = Path(args.fmu_dir)
-    ensure_fmus(fmu_dir, [args.controller])
-    routed = split_parameters(_parse_params(args.param), fmu_dir, args.controller)
-    system = car_system(fmu_dir, args.controller, scenario_text=source.text, parameters=routed)
-    stop = args.stop_time if args.stop_time is not None else source.scenario.duration_s
-    out = export_ssp(system, Path(args.out), step_size=args.step_size, stop_time=stop,
+    ensure_fmus(Path(args.fmu_dir), [args.controller])
+    spec = _spec(args, source, args.controller)
+    out = export_ssp(spec.system(), Path(args.out), step_size=spec.step_size, stop_time=spec.stop_time,
                      name=f"{source.name}-{args.controller}")
     print(out)
     return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .experiment import controller_names, load_scenario_source, write_json
-    from .report import RunRecord, comparison_json, write_comparison_report
+    from .master.results import write_json
+    from .study.record import RunRecord
+    from .study.report import comparison_json, write_comparison_report
+    from .study.spec import controller_names, load_scenario_source
 
     sources = [load_scenario_source(s) for s in (args.scenario or _builtin_names())]
     controllers = controller_names(args.controller)
     ensure_fmus(Path(args.fmu_dir), controllers)
+    specs = [_spec(args, source, controller) for source in sources for controller in controllers]
     out = Path(args.out)
     records: list[RunRecord] = []
     failed: list[str] = []
-    for source in sources:
-        for controller in controllers:
-            run = _run_one(source, controller, args, out / source.name / controller, f"{source.name}/{controller}")
-            records.append(RunRecord(source.name, controller, run.result, run.metrics))
-            status = "PARTIAL: " + run.error if run.error else "ok"
-            print(f"{source.name:<12} {controller:<10} {run.metrics['run']['wall_time_s']:6.1f} s wall  {status}")
-            if run.error:
-                failed.append(f"{source.name}/{controller}: {run.error}")
+    for spec in specs:
+        name = f"{spec.scenario_name}/{spec.controller.name}"
+        record = _run(spec, out / spec.scenario_name / spec.controller.name, name)
+        records.append(record)
+        status = "PARTIAL: " + record.error if record.error else "ok"
+        print(f"{spec.scenario_name:<12} {spec.controller.name:<10} {record.metrics['run']['wall_time_s']:6.1f} s wall  "
+              f"{status}")
+        if record.error:
+            failed.append(f"{name}: {record.error}")
     designs = _design_summaries(controllers)
     summary = comparison_json(records)
     summary["designs"] = designs
@@ -278,13 +285,14 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def _design_summaries(controllers: Sequence[str]) -> dict[str, dict]:
     """Synthesis summary and robust-stability grid of each designed controller in the comparison."""
-    from controllers.registry import available, design_module, robust_stability_grid, synthesize
+    from controllers.catalogue import designed
+    from controllers.registry import design_module, robust_stability_grid, synthesize
     from plant.params import load_params
 
     p = load_params()
     out = {}
     for name in controllers:
-        if name not in available():
+        if name not in designed():
             continue
         artifact, path, _ = synthesize(name, p, DEFAULT_CACHE_DIR)
         summary = design_module(name).summary(artifact)
@@ -306,7 +314,7 @@ def _design_note(name: str, d: dict) -> str:
 
 
 def _builtin_names() -> list[str]:
-    from .catalogue import builtin_scenarios
+    from plant.scenarios import builtin_scenarios
 
     return list(builtin_scenarios())
 
@@ -314,21 +322,21 @@ def _builtin_names() -> list[str]:
 def cmd_metrics(args: argparse.Namespace) -> int:
     from plant.params import load_params
 
-    from . import metrics as m
-    from .experiment import strict_json
+    from .study import metrics as m
+    from .master.results import read_csv, to_json
 
     path = Path(args.file)
     if not path.is_file():
         raise UsageError(f"no such file: {path}")
     try:
-        result = m.read_result_csv(path)
+        result = read_csv(path, required=m.required_columns())
     except ValueError as exc:
         raise UsageError(f"{path}: {exc}") from None
     p = load_params()
     t = result["time"]
     lateral = None  # a built-in or file scenario gives the handling block its manoeuvre timing
     if args.scenario != "unknown":
-        from .experiment import load_scenario_source
+        from .study.spec import load_scenario_source
         lateral = load_scenario_source(args.scenario).scenario.lateral
     try:
         out = m.compute_metrics(result, scenario=args.scenario, controller=args.controller,
@@ -338,7 +346,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
                                 wall_time_s=math.nan, partial=False, lateral=lateral)
     except ValueError as exc:
         raise UsageError(f"{path}: {exc}") from None
-    print(json.dumps(strict_json(out), indent=2))
+    print(json.dumps(to_json(out), indent=2))
     return 0
 
 
@@ -346,14 +354,14 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
     """Synthesise (or load from the cache) each designed controller and print its summary."""
     import time
 
-    from controllers.registry import available, design_module, robust_stability_grid, synthesize
+    from controllers.catalogue import designed
+    from controllers.registry import design_module, robust_stability_grid, synthesize
     from plant.params import load_params
 
-    designed = available()
-    names = args.controller or list(designed)
+    names = args.controller or designed()
     for n in names:
-        if n not in designed:
-            raise UsageError(f"unknown designed controller '{n}' (known: {', '.join(designed) or 'none yet'})")
+        if n not in designed():
+            raise UsageError(f"unknown designed controller '{n}' (known: {', '.join(designed())})")
     p = load_params()
     report = {}
     for name in names:
@@ -375,7 +383,7 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
             if key not in ("artifact", "from_cache", "wall_time_s"):
                 print(f"  {key}: {value}")
     if args.json:
-        from .experiment import write_json
+        from .master.results import write_json
 
         write_json(Path(args.json), report)
     return 0
@@ -498,7 +506,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from plant.params import ParameterError
     from plant.scenario import ScenarioError
 
-    from .errors import CosimError
+    from .master.errors import CosimError
 
     try:
         args = make_parser().parse_args(argv)

@@ -31,7 +31,11 @@ from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
 from pythonfmu.enums import Fmi2Status
 from pythonfmu.enums import Fmi2Initial
 
-# SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) of every unit used by the project's FMUs.
+from plant.signals import SIGNAL_UNITS
+
+# SI base-unit exponents (kg, m, s, A, K, mol, cd, rad) of every unit used by the project's FMUs (FMI 2.0
+# UnitDefinitions); the units themselves are declared with the names: plant.signals.SIGNAL_UNITS and the
+# parameter file plant/vehicle.toml.
 UNITS: dict[str, dict[str, int]] = {
     "m": {"m": 1}, "m/s": {"m": 1, "s": -1}, "m/s2": {"m": 1, "s": -2},
     "rad": {"rad": 1}, "rad/s": {"rad": 1, "s": -1}, "rad/s2": {"rad": 1, "s": -2},
@@ -39,41 +43,6 @@ UNITS: dict[str, dict[str, int]] = {
     "N/m3": {"kg": 1, "m": -2, "s": -2}, "N.m": {"kg": 1, "m": 2, "s": -2}, "N/s": {"kg": 1, "m": 1, "s": -3},
     "N/rad": {"kg": 1, "m": 1, "s": -2, "rad": -1}, "kg": {"kg": 1}, "kg.m2": {"kg": 1, "m": 2},
     "s": {"s": 1}, "Hz": {"s": -1}, "1": {}, "1/rad": {"rad": -1},
-}
-
-
-def unit_of(name: str) -> str:
-    """SI unit of a project signal name (plant.signals), for the modelDescription."""
-    table = [
-        (("heave_acc", "a_x", "a_y", "g"), "m/s2"),
-        (("roll_acc", "pitch_acc"), "rad/s2"),
-        (("roll_rate", "pitch_rate", "yaw_rate"), "rad/s"),
-        (("roll", "pitch", "steer", "side_slip", "yaw", "slip_angle"), "rad"),
-        (("heave_rate", "wheel_v", "defl_rate", "road_v", "speed"), "m/s"),
-        (("heave", "wheel_z", "defl", "road_z", "lateral_position"), "m"),
-        (("c_cmd", "damper_c", "c_min", "c_max", "c_nominal", "damper_c_min", "damper_c_max", "c_t"), "N.s/m"),
-        (("damper_f", "arb_f", "arb_cmd", "tire_f", "tire_fy"), "N"),
-    ]
-    for prefixes, unit in table:
-        if any(name == p or name.startswith(p + "_") for p in prefixes):
-            return unit
-    return "1"
-
-
-# units of the vehicle parameters, by name (plant/vehicle.toml)
-PARAMETER_UNITS: dict[str, str] = {
-    "mass": "kg", "ixx": "kg.m2", "iyy": "kg.m2", "l_f": "m", "l_r": "m", "t_l": "m", "t_r": "m",
-    "h_roll": "m", "g": "m/s2", "m_t_front": "kg", "m_t_rear": "kg", "k_s_front": "N/m", "k_s_rear": "N/m",
-    "k_arb_front": "N/m", "k_arb_rear": "N/m", "bump_gap_compression": "m", "bump_gap_rebound": "m",
-    "bump_k_linear": "N/m", "bump_k_cubic": "N/m3", "k_t": "N/m", "c_t": "N.s/m", "contact_length": "m",
-    "damper_c_min": "N.s/m", "damper_c_max": "N.s/m", "damper_bandwidth_hz": "Hz", "arb_torque_max": "N.m",
-    "arb_lever": "m", "arb_bandwidth_hz": "Hz", "arb_force_rate_max": "N/s", "handling_yaw_inertia": "kg.m2",
-    "handling_mu": "1", "handling_tire_fz0": "N", "handling_tire_mu_load_sensitivity": "1",
-    "handling_tire_cornering_stiffness_factor": "1/rad", "handling_tire_cornering_stiffness_load": "1",
-    "handling_tire_shape_factor": "1", "handling_tire_curvature_factor": "1",
-    "handling_front_cornering_stiffness_scale": "1", "handling_front_friction_scale": "1", "handling_roll_centre_height_front": "m",
-    "handling_roll_centre_height_rear": "m", "handling_steering_ratio": "1",
-    "max_step": "s", "wheelbase": "m", "vehicle_mass": "kg",
 }
 
 
@@ -118,7 +87,7 @@ class ProjectSlave(Fmi2Slave):
                 raise RuntimeError("register Real variables before any other type")
             self.values.append(starts[k])
             self.index[name] = i
-            self._units[name] = units[k] if units else unit_of(name)
+            self._units[name] = units[k] if units else SIGNAL_UNITS[name]
             kw: dict = {"causality": causality, "getter": (lambda i=i: self.values[i])}
             if causality == Fmi2Causality.parameter:
                 kw.update(variability=Fmi2Variability.fixed)

@@ -12,9 +12,9 @@ from pathlib import Path
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
 
-from fmus.fmu_base import PARAMETER_UNITS, ProjectSlave
+from fmus.fmu_base import ProjectSlave
 from plant.manoeuvre import Manoeuvre
-from plant.params import ParameterError, load_params, parameter_names, params_from_values
+from plant.params import ParameterError, load_params, parameter_names, parameter_units, params_from_values
 from plant.road import RoadGenerator
 from plant.scenario import parse_scenario
 from plant.signals import ROAD_INPUTS, ROAD_OUTPUTS
@@ -32,8 +32,8 @@ class Road(ProjectSlave):
         self._out = self.add_reals(ROAD_OUTPUTS, Fmi2Causality.output)
         self._yaw_rate = self.add_reals(ROAD_INPUTS, Fmi2Causality.input).start
         self.add_reals(ROAD_PARAMETERS, Fmi2Causality.parameter, start=[getattr(p, n) for n in ROAD_PARAMETERS],
-                       units=[PARAMETER_UNITS[n] for n in ROAD_PARAMETERS])
-        default = Path(self.resource("scenarios/two-bumps.toml"))
+                       units=list(parameter_units(self.resource("plant/vehicle.toml")).values()))
+        default = Path(self.resource("plant/scenarios/two-bumps.toml"))
         self.scenario = default.read_text() if default.exists() else ""
         self.register_variable(String("scenario", causality=Fmi2Causality.parameter,
                                       variability=Fmi2Variability.fixed,

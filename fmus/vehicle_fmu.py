@@ -11,8 +11,8 @@ import dataclasses
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Variability
 
-from fmus.fmu_base import PARAMETER_UNITS, ProjectSlave
-from plant.params import ParameterError, load_params, parameter_names, params_from_values
+from fmus.fmu_base import ProjectSlave
+from plant.params import ParameterError, load_params, parameter_names, parameter_units, params_from_values
 from plant.signals import VEHICLE_INPUTS, VEHICLE_OUTPUTS
 from plant.vehicle import EvaluationVehicle
 
@@ -32,7 +32,8 @@ class Vehicle(ProjectSlave):
         self._outputs_range = self.add_reals(VEHICLE_OUTPUTS, Fmi2Causality.output)
         self._param_range = self.add_reals(names, Fmi2Causality.parameter,
                                            start=[defaults[n] for n in parameter_names()] + [1e-3],
-                                           units=[PARAMETER_UNITS[n] for n in names])
+                                           units=list(parameter_units(self.resource("plant/vehicle.toml")).values())
+                                           + ["s"])
         self.active_arb = False
         self.register_variable(Boolean("active_arb", causality=Fmi2Causality.parameter,
                                        variability=Fmi2Variability.fixed,

@@ -184,10 +184,16 @@ def parameter_names() -> list[str]:
     return [f.name for f in dataclasses.fields(VehicleParams)]
 
 
-def _flatten(data: Mapping, source: str) -> dict[str, float]:
-    """Map ``[section] key = {value, unit, source}`` onto VehicleParams field names."""
+def parameter_units(path: str | Path | None = None) -> dict[str, str]:
+    """The unit of every parameter, by name, as the parameter file declares it (FMI notation, e.g. ``N.s/m``)."""
+    path = Path(path) if path is not None else DEFAULT_PARAMETER_FILE
+    data = tomllib.loads(path.read_text())
+    return {name: entry["unit"] for name, entry in _entries(data, str(path))}
+
+
+def _entries(data: Mapping, source: str):
+    """``(name, entry)`` of every ``[section] key = {value, unit, source}``, by VehicleParams field name."""
     prefixed = {"damper", "arb", "handling"}
-    flat: dict[str, float] = {}
     for section, entries in data.items():
         if not isinstance(entries, Mapping):
             raise ParameterError(f"{source}: [{section}] must be a table of parameters")
@@ -198,8 +204,12 @@ def _flatten(data: Mapping, source: str) -> dict[str, float]:
             for field in ("unit", "source"):
                 if not entry.get(field):
                     raise ParameterError(f"{source}: {section}.{key} has no '{field}'")
-            flat[name] = entry["value"]
-    return flat
+            yield name, entry
+
+
+def _flatten(data: Mapping, source: str) -> dict[str, float]:
+    """Map ``[section] key = {value, unit, source}`` onto VehicleParams field names."""
+    return {name: entry["value"] for name, entry in _entries(data, source)}
 
 
 def _check_overrides(overrides: Mapping[str, object]) -> dict[str, float]:

@@ -75,3 +75,16 @@ VEHICLE_OUTPUTS: list[str] = (
 # a_x, a_y are measured on the car: the vehicle's a_x_cg, a_y_cg (MEASURED_ACCELERATIONS)
 MEASURED_ACCELERATIONS: dict[str, str] = {"a_x": "a_x_cg", "a_y": "a_y_cg"}
 MEASUREMENTS: list[str] = STATE_NAMES + per_corner("defl_rate") + ["a_x", "a_y"]
+
+# --- units of every signal (FMI notation; the FMUs declare them in their modelDescription) -----------
+SIGNAL_UNITS: dict[str, str] = {
+    **{n: "m" for n in ["heave", "lateral_position"] + ROAD_Z + per_corner("wheel_z") + per_corner("defl")},
+    **{n: "m/s" for n in ["heave_rate", "speed"] + ROAD_V + per_corner("wheel_v") + per_corner("defl_rate")},
+    **{n: "m/s2" for n in ["heave_acc", "a_x", "a_y", "a_x_cg", "a_y_cg"]},
+    **{n: "rad" for n in ["roll", "pitch", "steer", "side_slip", "yaw"] + per_corner("slip_angle")},
+    **{n: "rad/s" for n in ["roll_rate", "pitch_rate", "yaw_rate"]},
+    **{n: "rad/s2" for n in ["roll_acc", "pitch_acc"]},
+    **{n: "N.s/m" for n in DAMPER_COMMANDS + per_corner("damper_c")},
+    **{n: "N" for n in ARB_COMMANDS + ["arb_f_front", "arb_f_rear"] + per_corner("damper_f") + per_corner("tire_f")
+       + per_corner("tire_fy")},
+}

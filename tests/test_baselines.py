@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,13 +11,13 @@ from hypothesis import strategies as st
 from controllers.baselines import BASELINES, DEFAULT_GAINS, make_baseline
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from cosim.metrics import compute_metrics
+from cosim.study.metrics import compute_metrics
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
 from plant.signals import COMMANDS, MEASUREMENTS
 
 P = load_params()
-SCEN_DIR = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 I = {n: MEASUREMENTS.index(n) for n in MEASUREMENTS}
 VARIANTS = [("skyhook", {}), ("skyhook", {"on_off": True}), ("groundhook", {}), ("add", {}), ("sh-add", {})]
 
@@ -141,7 +140,7 @@ def _metrics(res, scen, name, stop):
 
 @pytest.fixture(scope="module")
 def two_bumps_passive():
-    scen = load_scenario(SCEN_DIR / "two-bumps.toml")
+    scen = load_scenario(SCENARIO_DIR / "two-bumps.toml")
     return scen, _metrics(simulate_closed_loop(PassiveController(P), scen, P, active_arb=False, stop_time=4.0),
                           scen, "passive", 4.0)
 

@@ -46,7 +46,7 @@ def test_list_names_scenarios_and_controllers(capsys):
 def test_build_writes_all_fmus(capsys, tmp_path):
     code, out, _ = _cosim(capsys, "build", "--out", tmp_path / "fmus")
     assert code == 0
-    from cosim.components import ALL_FMUS
+    from cosim.study.car import ALL_FMUS
 
     assert {p.name for p in (tmp_path / "fmus").glob("*.fmu")} == {f"{n}.fmu" for n in ALL_FMUS}
 
@@ -149,7 +149,7 @@ def faulty_fmu_dir(tmp_path_factory, built_fmus):
         shutil.copy(built_fmus / f"{name}.fmu", out / f"{name}.fmu")
     script = out / "nan_controller.py"
     script.write_text(NAN_CONTROLLER)
-    build_fmu(FmuSpec("Passive", script, "controller", "passive"), out)
+    build_fmu(FmuSpec("Passive", "passive", "passive"), out, script=script)
     assert (out / "Passive.fmu").is_file() and len(FMUS) >= 3
     return out
 

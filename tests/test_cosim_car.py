@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.components import car_system
-from cosim.execution import simulate_system
-from cosim.experiment import RESULT_COLUMNS, load_scenario_source
+from cosim.study.car import car_system
+from cosim.master.execution import simulate_system
+from cosim.study.experiment import RESULT_COLUMNS
+from cosim.study.spec import load_scenario_source
 from plant.manoeuvre import Manoeuvre, SingleTrack
 from plant.params import load_params
 from plant.road import RoadGenerator
@@ -98,7 +99,7 @@ def test_jacobi_and_gauss_seidel_agree_to_first_order(built_fmus):
 
 
 def _controllers():
-    from cosim.components import CONTROLLERS
+    from cosim.study.car import CONTROLLERS
 
     return [n for n in CONTROLLERS if n != "passive"]
 
@@ -106,7 +107,7 @@ def _controllers():
 @pytest.mark.parametrize("controller", _controllers())
 def test_every_controller_fmu_keeps_the_limits_and_reduces_roll_through_the_master(built_fmus, controller):
     """Each controller FMU on the vehicle FMU through the master: constraint (5.1), limits, and less roll."""
-    from cosim.metrics import compute_metrics
+    from cosim.study.metrics import compute_metrics
 
     p = load_params()
     source = load_scenario_source("two-bumps")

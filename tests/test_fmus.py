@@ -19,7 +19,7 @@ from plant.signals import COMMANDS, MEASUREMENTS, ROAD_OUTPUTS, VEHICLE_INPUTS, 
 from fmus.build import FMUS
 
 FMU_NAMES = [spec.model_identifier for spec in FMUS]  # vehicle, road, passive and every designed controller
-CONTROLLER_FMUS = [spec.model_identifier for spec in FMUS if spec.kind in ("controller", "designed")]
+CONTROLLER_FMUS = [spec.model_identifier for spec in FMUS if spec.is_controller]
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)

@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim.execution import simulate_system
-from cosim.system import Component, System, connect
+from cosim.master.execution import simulate_system
+from cosim.master.system import Component, System, connect
 
 SOURCE = Path(__file__).parent / "fixtures" / "c_fmu"
 CC = shutil.which("cc") or shutil.which("gcc")

@@ -9,8 +9,8 @@ import pytest
 
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from cosim.catalogue import resolve_scenario
-from cosim.handling import fmvss126_criteria, handling_metrics
+from plant.scenarios import resolve_scenario
+from cosim.study.handling import fmvss126_criteria, handling_metrics
 from plant.fmvss126 import STANDARD_GRAVITY, slowly_increasing_steer
 from plant.manoeuvre import SingleTrack
 from plant.params import load_params
@@ -211,9 +211,10 @@ def test_sample_many_does_not_advance_the_turn_driver():
 def test_steered_turn_through_the_master_equals_the_in_process_loop(built_fmus):
     """Road (driver) <- vehicle yaw rate, vehicle two-track mode, H-inf controller measuring the car's a_y."""
     from controllers.registry import make_controller, synthesize
-    from cosim.components import car_system
-    from cosim.execution import simulate_system
-    from cosim.experiment import RESULT_COLUMNS, load_scenario_source
+    from cosim.study.car import car_system
+    from cosim.master.execution import simulate_system
+    from cosim.study.experiment import RESULT_COLUMNS
+    from cosim.study.spec import load_scenario_source
 
     source = load_scenario_source("turn-180-steer")
     run = simulate_system(car_system(built_fmus, "hinf-ca", scenario_text=source.text), stop_time=4.0,

@@ -3,7 +3,6 @@ robust stability on a +-20 % mass / inertia grid and one short nonlinear run.  T
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,11 +12,11 @@ from controllers.closed_loop import simulate_closed_loop
 from controllers.generalized_plant import (CONTROL_INPUTS, EXOGENOUS, MEAS_OUTPUTS, MEASURED, PERF_OUTPUTS,
                                            dimensions, generalized_plant)
 from controllers.passive import PassiveController
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
 from plant.signals import COMMANDS, MEASUREMENTS
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 
 
 @pytest.fixture(scope="module")
@@ -110,8 +109,8 @@ def test_step_interface(artifact, params):
 
 
 def test_short_nonlinear_two_bumps_run(artifact, params):
-    sc = load_scenario(f"{SCENARIOS}/two-bumps.toml")
-    from cosim.metrics import compute_metrics
+    sc = load_scenario(f"{SCENARIO_DIR}/two-bumps.toml")
+    from cosim.study.metrics import compute_metrics
 
     def metrics(result):
         return compute_metrics(result, scenario="two-bumps", controller="x", step_size_s=1e-3, stop_time_s=3.0,

@@ -9,6 +9,7 @@ import pytest
 from controllers import lpv
 from controllers.artifact import cached_design
 from controllers.lpv_model import box_coordinates, box_vertices
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 
 SCHED = (0,)
@@ -66,8 +67,7 @@ def test_robust_stability_grid(artifact, params, scale):
 def test_short_nonlinear_run(artifact, params):
     from controllers.closed_loop import simulate_closed_loop
     from plant.scenario import load_scenario
-    from pathlib import Path
-    sc = load_scenario(Path(__file__).resolve().parents[1] / "cosim" / "scenarios" / "two-bumps.toml")
+    sc = load_scenario(SCENARIO_DIR / "two-bumps.toml")
     r = simulate_closed_loop(lpv.LpvHinfController(artifact, params), sc, params, stop_time=3.0)
     c = np.array([r[f"c_cmd_{k}"] for k in ("fl", "fr", "rl", "rr")])
     assert np.all(np.isfinite(c))

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,11 +10,11 @@ from controllers import lqr
 from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
+from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
 from plant.signals import COMMANDS, MEASUREMENTS
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "cosim" / "scenarios"
 
 
 @pytest.fixture(scope="module")
@@ -96,7 +95,7 @@ def test_nonlinear_two_bumps_improves_roll(params, artifact):
 
     Zero constraint violations and lower roll and roll-rate RMS than the passive car.
     """
-    scen = load_scenario(SCENARIOS / "two-bumps.toml")
+    scen = load_scenario(SCENARIO_DIR / "two-bumps.toml")
     res = simulate_closed_loop(lqr.LqrCaController(artifact, params), scen, params, stop_time=2.5)
     ref = simulate_closed_loop(PassiveController(params), scen, params, active_arb=False, stop_time=2.5)
     assert np.all(res["damper_c_fl"] >= params.damper_c_min - 1e-9)

@@ -20,12 +20,13 @@ import numpy as np
 import pytest
 from fmpy.util import read_csv
 
-from cosim.algorithm import FixedStepAlgorithm, gauss_seidel_order
-from cosim.errors import ConfigurationError, SimulationError
-from cosim.execution import Execution, simulate_system
-from cosim.observers import LastValueObserver, TimeSeriesObserver, write_csv
-from cosim.simulator import Simulator
-from cosim.system import Component, Connection, System, connect
+from cosim.master.algorithm import FixedStepAlgorithm, gauss_seidel_order
+from cosim.master.errors import ConfigurationError, SimulationError
+from cosim.master.execution import Execution, simulate_system
+from cosim.master.observers import LastValueObserver, TimeSeriesObserver
+from cosim.master.results import write_csv
+from cosim.master.simulator import Simulator
+from cosim.master.system import Component, Connection, System, connect
 
 H = 0.01
 
@@ -224,7 +225,7 @@ def test_python_exception_in_fmu_is_fatal_and_the_run_stops(fmus):
     # runs in a child process and only its printed result is checked, not its exit status.
     script = (
         "import json, sys\n"
-        "from cosim.execution import simulate_system\n"
+        "from cosim.master.execution import simulate_system\n"
         "from tests.test_master import failing_system\n"
         "fmus = json.loads(sys.argv[1])\n"
         "r = simulate_system(failing_system(fmus, 1), stop_time=1.0, step_size=0.01)\n"

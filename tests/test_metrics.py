@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from cosim.metrics import (
+from cosim.master.results import read_csv
+from cosim.study.metrics import (
     AXIS_FACTORS,
     compute_metrics,
     constraint_violations,
     improvement_percent,
     improvements,
     iso2631_weighting,
-    read_result_csv,
     required_columns,
     rms,
     weighted_rms,
@@ -315,22 +315,22 @@ def _write_csv(path, result, quoted: bool, names=None):
 
 
 @pytest.mark.parametrize("quoted", [True, False])
-def test_read_result_csv_round_trip(tmp_path, quoted):
+def test_read_csv_round_trip(tmp_path, quoted):
     r = _result(n=20)
     path = tmp_path / "result.csv"
     _write_csv(path, r, quoted)
-    back = read_result_csv(path)
+    back = read_csv(path, required=required_columns())
     assert back.dtype.names == r.dtype.names
     for n in r.dtype.names:
         np.testing.assert_array_equal(back[n], r[n])
 
 
-def test_read_result_csv_names_missing_column(tmp_path):
+def test_read_csv_names_missing_column(tmp_path):
     r = _result(n=5)
     path = tmp_path / "result.csv"
     _write_csv(path, r, quoted=True, names=[n for n in r.dtype.names if n != "damper_f_rl"])
     with pytest.raises(ValueError, match="damper_f_rl"):
-        read_result_csv(path)
+        read_csv(path, required=required_columns())
 
 
 def test_required_columns_are_recorded_signals():
@@ -342,7 +342,7 @@ def test_required_columns_are_recorded_signals():
 
 def test_improvement_is_undefined_against_a_numerically_zero_passive_value():
     """The pitch of a symmetric car in a flat turn is ~1e-16: no percentage against rounding noise."""
-    from cosim.metrics import improvement_percent
+    from cosim.study.metrics import improvement_percent
 
     assert math.isnan(improvement_percent(1.25e-16, 1.6e-11))
     assert math.isnan(improvement_percent(float("nan"), 1.0))

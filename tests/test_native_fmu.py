@@ -24,11 +24,11 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from cosim.catalogue import builtin_scenarios
-from cosim.components import car_system
-from cosim.errors import SimulationError
-from cosim.execution import simulate_system
-from cosim.simulator import Simulator
+from plant.scenarios import builtin_scenarios
+from cosim.study.car import car_system
+from cosim.master.errors import SimulationError
+from cosim.master.execution import simulate_system
+from cosim.master.simulator import Simulator
 from plant.params import load_params
 from plant.signals import COMMANDS, MEASUREMENTS
 

@@ -5,13 +5,14 @@ import numpy as np
 import pytest
 
 from controllers.artifact import DesignArtifact, cached_design, inputs_hash, load_artifact
-from controllers.registry import SHIPPED_DESIGNS, available, design_inputs, make_controller, synthesize
+from controllers.catalogue import designed
+from controllers.registry import SHIPPED_DESIGNS, design_inputs, make_controller, synthesize
 from cosim.cli import main
 from plant.params import load_params
 from plant.signals import MEASUREMENTS
 
 
-@pytest.mark.parametrize("name", sorted(available()))
+@pytest.mark.parametrize("name", sorted(designed()))
 def test_shipped_artifact_matches_the_current_design_inputs(name, tmp_path):
     """A stale shipped design (inputs or DESIGN_VERSION changed) would make every build re-synthesise."""
     shipped = SHIPPED_DESIGNS / f"{name}-{inputs_hash(design_inputs(name, load_params()))}.npz"

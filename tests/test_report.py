@@ -1,4 +1,4 @@
-"""Tests of cosim.report and cosim.thesis_reference on synthetic runs (no FMUs)."""
+"""Tests of cosim.study.report and cosim.study.thesis_reference on synthetic runs (no FMUs)."""
 from __future__ import annotations
 
 import json
@@ -9,9 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim import report
-from cosim import thesis_reference as ref
-from cosim.report import RunRecord
+from cosim.study import report
+from cosim.study.report.common import decimate
+from cosim.study import thesis_reference as ref
+from cosim.study.report import RunRecord
 from plant import signals as S
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -115,7 +116,7 @@ def test_decimation_keeps_extremes_and_bounds_points() -> None:
     t = np.linspace(0.0, 100.0, 200_001)
     y = np.sin(t)
     y[123_457] = 5.0
-    td, yd = report._decimate(t, y)
+    td, yd = decimate(t, y)
     assert td.size <= report.MAX_PLOT_POINTS + 1
     assert yd.max() == 5.0 and np.all(np.diff(td) > 0)
     assert td[0] == 0.0 and td[-1] == 100.0
@@ -243,7 +244,7 @@ def test_thesis_reference_spot_checks() -> None:
     assert ref.thesis_iso2631("two-bumps", "lpv-hinf", "roll_acc_we_rad_s2") == 0.027
     assert ref.table("ramp", ref.RMS_IMPROVEMENT).number == "6.7"
     assert [t.number for t in ref.TABLES] == ["6.3", "6.4", "6.7", "6.8", "6.11", "6.12", "6.14", "6.15"]
-    assert set(ref.CONTROLLER_NAMES) == {"passive", "hinf-ca", "lpv-hinf"}
+    assert set(ref.THESIS_CONTROLLERS) == {"passive", "hinf-ca", "lpv-hinf"}
     assert list(ref.SCENARIO_NAMES) == ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 
 

@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cosim.catalogue import resolve_scenario
+from plant.scenarios import resolve_scenario
 from plant.road import RoadGenerator, RoadProfile, raw_profile
 from plant.scenario import Road, RoadFeature, Scenario
 from plant.signals import ROAD_V, ROAD_Z

@@ -1,4 +1,4 @@
-"""Scenario files (plant.scenario, cosim.catalogue) and the manoeuvre signals they drive (plant.manoeuvre)."""
+"""Scenario files (plant.scenario, plant.scenarios) and the manoeuvre signals they drive (plant.manoeuvre)."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cosim.catalogue import builtin_scenarios, resolve_scenario
+from plant.scenarios import builtin_scenarios, resolve_scenario
 from plant.manoeuvre import STANDARD_GRAVITY, Manoeuvre, SingleTrack, fmvss126_yaw_ratios, sine_dwell_steer
 from plant.scenario import (ISO8608_GD_N0, ConstantLongitudinal, NoLateral, NoLongitudinal, RandomRoad, RoadFeature,
                             Scenario, ScenarioError, SineDwell, Turn, load_scenario, parse_scenario)

@@ -9,13 +9,13 @@ from fmpy.ssp.ssd import read_ssd, validate_tree
 from fmpy.util import read_csv
 from lxml import etree
 
-from cosim.catalogue import scenario_path
+from plant.scenarios import scenario_path
 from cosim.cli import main
-from cosim.components import car_system
-from cosim.errors import ConfigurationError
-from cosim.execution import simulate_system
-from cosim.ssp import STEP_ANNOTATION, export_ssp, load_ssp
-from cosim.system import Component, System, connect
+from cosim.study.car import car_system
+from cosim.master.errors import ConfigurationError
+from cosim.master.execution import simulate_system
+from cosim.master.ssp import STEP_ANNOTATION, load_ssp
+from cosim.master.system import Component, System, connect
 
 
 def _cosim(capsys, *args):

@@ -10,8 +10,8 @@ Build: ``python -m fmus.native --out build/native`` (or ``python -m fmus.build -
 """
 from __future__ import annotations
 
-from .codegen import MODEL_IDENTIFIERS, generate_law
+from .codegen import controllers, generate_law
 from .package import DEFAULT_OUT, build_native_all, build_native_fmu, is_up_to_date, native_paths
 
-__all__ = ["MODEL_IDENTIFIERS", "generate_law", "build_native_fmu", "build_native_all", "native_paths",
+__all__ = ["controllers", "generate_law", "build_native_fmu", "build_native_all", "native_paths",
            "is_up_to_date", "DEFAULT_OUT"]

@@ -24,16 +24,10 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from controllers.catalogue import CONTROLLERS, SAMPLE_TIME_S, baselines
 from plant.params import VehicleParams
 from plant.signals import COMMANDS, MEASUREMENTS
 
-#: CLI name -> FMU model identifier (the same identifiers as the pythonfmu FMUs)
-MODEL_IDENTIFIERS: dict[str, str] = {
-    "passive": "Passive", "lqr-ca": "LqrCa", "hinf-ca": "HinfCa", "lpv-hinf": "LpvHinf",
-    "skyhook": "Skyhook", "groundhook": "Groundhook", "add": "Add", "sh-add": "ShAdd",
-}
-DESIGNED = ("lqr-ca", "hinf-ca", "lpv-hinf")
-BASELINES = ("skyhook", "groundhook", "add", "sh-add")
 
 
 @dataclass(frozen=True)
@@ -50,6 +44,8 @@ class GeneratedLaw:
         Text of ``law.h`` and ``law.c``.
     booleans
         Boolean parameters after the Real variables: (name, start, description).
+    sample_time
+        The design sample time [s] the law must run at; 0 for a static law (any communication step).
     """
 
     controller: str
@@ -57,6 +53,7 @@ class GeneratedLaw:
     header: str
     source: str
     booleans: tuple[tuple[str, bool, str], ...] = ()
+    sample_time: float = 0.0
 
 
 # ---- C text helpers ----------------------------------------------------------------------------------
@@ -114,6 +111,7 @@ HEADER = """/* law.h -- {model_identifier}: {summary}
 #define LAW_N_OUTPUTS {n_outputs}
 #define LAW_N_REALS {n_reals}
 #define LAW_N_BOOLEANS {n_booleans}
+#define LAW_SAMPLE_TIME {sample_time} /* design sample time [s]; fmi2DoStep refuses another step (0: static law) */
 #define LAW_START_REAL {{{start_real}}}
 #define LAW_START_BOOLEAN {{{start_boolean}}}
 #define LAW_INPUT_NAMES {{{input_names}}}
@@ -206,13 +204,13 @@ static void allocate(const double damper[4], const double arb[2], const double v
 
 
 def _header(ident: str, summary: str, origin: str, state_fields: Sequence[str], params: VehicleParams,
-            booleans: Sequence[tuple[str, bool, str]]) -> str:
+            booleans: Sequence[tuple[str, bool, str]], sample_time: float) -> str:
     from fmus.controller_fmu import LIMIT_PARAMETERS
 
     start = [0.0] * (len(MEASUREMENTS) + len(COMMANDS)) + [getattr(params, n) for n in LIMIT_PARAMETERS]
     return HEADER.format(
         model_identifier=ident, summary=summary, origin=origin, n_inputs=len(MEASUREMENTS),
-        n_outputs=len(COMMANDS), n_reals=len(start), n_booleans=len(booleans),
+        n_outputs=len(COMMANDS), n_reals=len(start), n_booleans=len(booleans), sample_time=num(sample_time),
         start_real=", ".join(num(v) for v in start),
         start_boolean=", ".join("1" if b[1] else "0" for b in booleans) or "0",
         input_names=", ".join(f'"{n}"' for n in MEASUREMENTS), indices=_index_defines(),
@@ -563,25 +561,13 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     return fields, HELPERS + "\n" + consts + "\n" + _DAMPING_RULES[name] + "\n" + body
 
 
-SUMMARIES = {
-    "passive": "passive car, nominal damping c^0 on every corner, no ARB force",
-    "lqr-ca": "LQR with state-derivative cost (3.5) + control allocation CA1/CA2 (5.3)",
-    "hinf-ca": "H-infinity (Fig. 3.5) + control allocation CA1 (5.4.2), with anti-windup",
-    "lpv-hinf": "LPV-H-infinity scheduled on the deflection velocities (5.4.3), vertex interpolation",
-    "skyhook": "Skyhook per corner (continuous, or two-state with on_off) + roll-feedback active ARB",
-    "groundhook": "two-state Groundhook per corner + roll-feedback active ARB",
-    "add": "Acceleration-Driven Damper per corner + roll-feedback active ARB",
-    "sh-add": "mixed Skyhook-ADD (1-sensor) per corner + roll-feedback active ARB",
-}
-
-
 def generate_law(controller: str, params: VehicleParams, artifact=None, *, origin: str = "") -> GeneratedLaw:
     """Generate ``law.h`` and ``law.c`` of one controller.
 
     Parameters
     ----------
     controller
-        CLI name (a key of :data:`MODEL_IDENTIFIERS`).
+        CLI name (a key of :data:`controllers.catalogue.CONTROLLERS` with a generator in :data:`GENERATORS`).
     params
         Vehicle parameters (defaults of the limit parameters, constants of the baselines and actuator models).
     artifact
@@ -594,30 +580,37 @@ def generate_law(controller: str, params: VehicleParams, artifact=None, *, origi
     GeneratedLaw
         The header still holds the placeholder ``{guid}`` (filled by the packager once the sources are final).
     """
-    if controller not in MODEL_IDENTIFIERS:
+    if controller not in GENERATORS:
         raise KeyError(f"no native generator for controller '{controller}'")
-    ident = MODEL_IDENTIFIERS[controller]
-    booleans: tuple[tuple[str, bool, str], ...] = ()
-    if controller == "passive":
-        fields, source = _passive(params)
-    elif controller in DESIGNED:
+    entry = CONTROLLERS[controller]
+    ident = entry.model_identifier
+    booleans = tuple((o.name, o.default, o.description) for o in entry.fmu_options)
+    if entry.kind == "designed":
         if artifact is None:
             raise ValueError(f"{controller} needs its design artifact")
-        fields, source = {"lqr-ca": _lqr, "hinf-ca": _hinf, "lpv-hinf": _lpv}[controller](artifact, params)
-    else:
+        fields, source = GENERATORS[controller](artifact, params)
+    elif entry.kind == "baseline":
         fields, source = _baseline(controller, params)
-        if controller == "skyhook":
-            booleans = (("on_off", False, "False: continuous Skyhook; True: two-state (on-off) Skyhook"),)
+    else:
+        fields, source = GENERATORS[controller](params)
     origin = origin or ("the vehicle parameters" if artifact is None else f"the {controller} design artifact")
-    summary = SUMMARIES[controller]
-    header = _header(ident, summary, origin, fields, params, booleans)
+    summary = entry.description
+    sample_time = 0.0 if not entry.sampled else (
+        float(artifact.info["sample_time"]) if artifact is not None else SAMPLE_TIME_S)
+    header = _header(ident, summary, origin, fields, params, booleans, sample_time)
     source = SOURCE_PREAMBLE.format(model_identifier=ident, summary=summary, origin=origin) + source
-    return GeneratedLaw(controller, ident, header, source, booleans)
+    return GeneratedLaw(controller, ident, header, source, booleans, sample_time)
+
+
+#: the C generator of each controller's law (the baselines share :func:`_baseline` and differ in their
+#: :data:`_DAMPING_RULES`)
+GENERATORS: dict[str, object] = {"passive": _passive, "lqr-ca": _lqr, "hinf-ca": _hinf, "lpv-hinf": _lpv,
+                                 **{name: _baseline for name in baselines()}}
 
 
 def controllers() -> Iterable[str]:
     """Every controller with a native generator, in catalogue order."""
-    return tuple(MODEL_IDENTIFIERS)
+    return tuple(n for n in CONTROLLERS if n in GENERATORS)
 
 
-__all__ = ["GeneratedLaw", "generate_law", "controllers", "MODEL_IDENTIFIERS", "num", "c_array"]
+__all__ = ["GeneratedLaw", "generate_law", "controllers", "GENERATORS", "num", "c_array"]

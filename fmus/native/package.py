@@ -25,10 +25,12 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 import fmpy
 
-from plant.params import VehicleParams, load_params
-from plant.signals import COMMANDS, MEASUREMENTS
+from plant.params import VehicleParams, load_params, parameter_units
+from plant.signals import COMMANDS, MEASUREMENTS, SIGNAL_UNITS
 
-from .codegen import DESIGNED, MODEL_IDENTIFIERS, GeneratedLaw, generate_law
+from controllers.catalogue import CONTROLLERS, SAMPLE_TIME_S
+
+from .codegen import GeneratedLaw, controllers, generate_law
 
 TEMPLATES = Path(__file__).resolve().parent / "templates"
 FMI_HEADERS = ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h")
@@ -38,7 +40,6 @@ SOURCE_FILES = ("fmi2_glue.c", "law.c")
 PLATFORM = "linux64"
 DEFAULT_OUT = Path("build") / "native"
 MANIFEST = "manifest.json"
-LIMIT_UNITS = {"damper_c_min": "N.s/m", "damper_c_max": "N.s/m", "arb_torque_max": "N.m", "arb_lever": "m"}
 LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
                   ("logStatusError", "Log messages with fmi2Error status."),
                   ("logAll", "Log all messages."))
@@ -60,7 +61,7 @@ def find_compiler() -> str:
 def model_description(law: GeneratedLaw, params: VehicleParams, guid: str) -> str:
     """``modelDescription.xml`` of the native FMU: the pythonfmu FMU's variables, native capabilities."""
     from fmus.controller_fmu import LIMIT_PARAMETERS
-    from fmus.fmu_base import UNITS, unit_of
+    from fmus.fmu_base import UNITS
 
     root = Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": law.model_identifier, "guid": guid,
@@ -69,20 +70,24 @@ def model_description(law: GeneratedLaw, params: VehicleParams, guid: str) -> st
         "variableNamingConvention": "structured", "numberOfEventIndicators": "0"})
     SubElement(root, "CoSimulation", {
         "modelIdentifier": law.model_identifier, "needsExecutionTool": "false",
-        "canHandleVariableCommunicationStepSize": "true", "canInterpolateInputs": "false",
+        # a sampled law runs at its design sample time only
+        "canHandleVariableCommunicationStepSize": "false" if law.sample_time > 0 else "true",
+        "canInterpolateInputs": "false",
         "maxOutputDerivativeOrder": "0", "canRunAsynchronuously": "false",
         "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "true",
         "canGetAndSetFMUstate": "true", "canSerializeFMUstate": "true",
         "providesDirectionalDerivative": "false"})
-    reals = ([(n, "input", unit_of(n), 0.0) for n in MEASUREMENTS] + [(n, "output", unit_of(n), None) for n in COMMANDS]
-             + [(n, "parameter", LIMIT_UNITS[n], getattr(params, n)) for n in LIMIT_PARAMETERS])
+    units_of = parameter_units()
+    reals = ([(n, "input", SIGNAL_UNITS[n], 0.0) for n in MEASUREMENTS]
+             + [(n, "output", SIGNAL_UNITS[n], None) for n in COMMANDS]
+             + [(n, "parameter", units_of[n], getattr(params, n)) for n in LIMIT_PARAMETERS])
     units = SubElement(root, "UnitDefinitions")
     for u in sorted({r[2] for r in reals if r[2] != "1"}):
         SubElement(SubElement(units, "Unit", name=u), "BaseUnit", {k: str(e) for k, e in UNITS[u].items()})
     cats = SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES:
         SubElement(cats, "Category", name=name, description=text)
-    SubElement(root, "DefaultExperiment", startTime="0.0", stepSize="0.001")
+    SubElement(root, "DefaultExperiment", startTime="0.0", stepSize=repr(law.sample_time or SAMPLE_TIME_S))
     variables = SubElement(root, "ModelVariables")
     for vr, (name, causality, unit, start) in enumerate(reals):
         attrs = {"name": name, "valueReference": str(vr), "causality": causality}
@@ -165,7 +170,7 @@ def _zip(dest: Path, files: dict[str, bytes]) -> None:
 
 def law_for(controller: str, params: VehicleParams, cache_dir: str | Path) -> GeneratedLaw:
     """The generated law of a controller; a designed one from its artifact (shipped or cached)."""
-    if controller in DESIGNED:
+    if CONTROLLERS[controller].kind == "designed":
         from controllers.registry import synthesize
 
         artifact, path, _ = synthesize(controller, params, cache_dir)
@@ -213,7 +218,7 @@ def build_native_all(out_dir: str | Path = DEFAULT_OUT, *, cache_dir: str | Path
     from fmus.cross_check import write_cross_checks
 
     params = load_params()
-    paths = [build_native_fmu(name, out_dir, cache_dir=cache_dir, params=params) for name in MODEL_IDENTIFIERS]
+    paths = [build_native_fmu(name, out_dir, cache_dir=cache_dir, params=params) for name in controllers()]
     if cross_check:
         write_cross_checks(paths, out_dir)  # <Name>_in.csv, _ref.csv, _ref.opt, _ReadMe.md next to each FMU
     (Path(out_dir) / MANIFEST).write_text(json.dumps(
@@ -223,7 +228,7 @@ def build_native_all(out_dir: str | Path = DEFAULT_OUT, *, cache_dir: str | Path
 
 def native_paths(out_dir: str | Path) -> list[Path]:
     """Where :func:`build_native_all` puts the FMUs."""
-    return [Path(out_dir) / f"{ident}.fmu" for ident in MODEL_IDENTIFIERS.values()]
+    return [Path(out_dir) / f"{CONTROLLERS[name].model_identifier}.fmu" for name in controllers()]
 
 
 def is_up_to_date(out_dir: str | Path) -> bool:

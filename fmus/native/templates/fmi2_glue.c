@@ -5,7 +5,8 @@
  * law_reset() / law_step().  This file maps the FMI 2.0 calls onto them:
  *
  *   fmi2ExitInitializationMode  limits from the parameters, law_reset(), one law_step() (outputs at t0)
- *   fmi2DoStep                  a NaN/inf input is logged and returns fmi2Error; else one law_step()
+ *   fmi2DoStep                  a NaN/inf input or a step other than LAW_SAMPLE_TIME is logged and returns
+ *                               fmi2Error; else one law_step()
  *   fmi2Get/SetFMUstate         a copy of the instance's model data (plain values, no pointers)
  *
  * C99; no globals shared between instances (all state lives in the Instance struct); memory is
@@ -421,6 +422,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
     if (!usable(s, "fmi2DoStep")) return fmi2Error;
     if (s->d.mode != MODE_STEPPING) {
         LOG(s, fmi2Error, "logStatusError", "fmi2DoStep: not initialized");
+        return fmi2Error;
+    }
+    /* FMI 2.0 4.2.2: communicationStepSize > 0; a sampled law runs only at its design sample time */
+    if (!(communicationStepSize > 0.0) || (LAW_SAMPLE_TIME > 0.0
+            && fabs(communicationStepSize - LAW_SAMPLE_TIME) > 1e-9 * LAW_SAMPLE_TIME)) {
+        LOG(s, fmi2Error, "logStatusError", "fmi2DoStep: communication step %.17g s is not the design sample "
+            "time %.17g s of this controller", communicationStepSize, (double)LAW_SAMPLE_TIME);
+        s->d.mode = MODE_ERROR;
         return fmi2Error;
     }
     /* a rejected step keeps the outputs of the last valid one; the instance enters the error state */

@@ -6,7 +6,7 @@ causality), offers typed get/set by name, and builds :class:`ValueBlock` s --
 pre-allocated ctypes buffers for a fixed list of variables -- that the step
 loop reads and writes without per-call conversions.
 
-Every failing FMI call raises :class:`~cosim.errors.SimulationError` naming the
+Every failing FMI call raises :class:`~cosim.master.errors.SimulationError` naming the
 component, the call, the time and the FMU's last message; ``fmi2Discard`` is
 treated as an error too (a fixed-step master cannot retry a step).
 
@@ -17,7 +17,7 @@ import their slave module *by name* (``resources/slavemodule.txt``), so two
 different FMUs with the same module name cannot share a process, and a module
 of that name imported earlier from elsewhere would shadow the FMU's own code.
 :class:`Simulator` drops such a stale module from ``sys.modules`` before
-instantiating, and :func:`cosim.system.System.validate` rejects systems in
+instantiating, and :func:`cosim.master.system.System.validate` rejects systems in
 which two different FMUs carry the same module name.
 """
 

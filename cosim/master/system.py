@@ -1,7 +1,7 @@
 """The system description: components (FMU instances), their parameters, connections.
 
 Plain dataclasses; :meth:`System.validate` checks them against the FMUs'
-model descriptions and raises :class:`~cosim.errors.ConfigurationError` with
+model descriptions and raises :class:`~cosim.master.errors.ConfigurationError` with
 one line naming what is wrong.
 
 Examples
@@ -132,7 +132,7 @@ class System:
     ----------
     components : list of Component
         In the order that breaks Gauss--Seidel cycles (see
-        :class:`cosim.algorithm.FixedStepAlgorithm`).
+        :class:`cosim.master.algorithm.FixedStepAlgorithm`).
     connections : list of Connection
     """
 

@@ -60,7 +60,6 @@ values are plain Python ``float``/``int``/``bool`` so that a metrics dict is jso
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 from typing import Literal, Mapping, Sequence
 
@@ -80,7 +79,6 @@ __all__ = [
     "improvements",
     "iso2631_weighting",
     "iso2631_factors",
-    "read_result_csv",
     "required_columns",
     "rms",
     "sample_rate",
@@ -584,7 +582,7 @@ def compute_metrics(
     partial : bool
         True when the run stopped before ``stop_time_s`` (e.g. a simulator error).
     lateral : plant.scenario lateral manoeuvre, optional
-        A steering-driven manoeuvre adds the ``"handling"`` block (:func:`cosim.handling.handling_metrics`:
+        A steering-driven manoeuvre adds the ``"handling"`` block (:func:`cosim.study.handling.handling_metrics`:
         FMVSS 126 criteria of a sine with dwell, peak a_y / yaw rate / side slip, smallest tyre load).
 
     Returns
@@ -637,51 +635,4 @@ def compute_metrics(
     handling = handling_metrics(result, lateral)
     if handling is not None:
         out["handling"] = handling
-    return out
-
-
-# --------------------------------------------------------------------------------------------
-# CSV
-# --------------------------------------------------------------------------------------------
-def read_result_csv(path: str | os.PathLike, required: Sequence[str] | None = None) -> np.ndarray:
-    """Read a recorded ``result.csv`` into a numpy structured array.
-
-    The first line holds the column names (optionally double-quoted, as ``fmpy.util.write_csv``
-    writes them), the first column is ``time``; every other line is one sample of floats.
-
-    Parameters
-    ----------
-    path : str or os.PathLike
-        CSV file.
-    required : sequence of str, optional
-        Columns that must be present; default :func:`required_columns` (what
-        :func:`compute_metrics` needs).
-
-    Returns
-    -------
-    numpy structured array
-        One float64 field per column.
-
-    Raises
-    ------
-    ValueError
-        If the file has no data rows, the first column is not ``time``, or a required column
-        is absent (the message names the missing columns).
-    """
-    with open(path, "r", encoding="utf-8") as fh:
-        header = fh.readline()
-    names = [n.strip().strip('"').strip() for n in header.rstrip("\r\n").split(",")]
-    if not names or names[0] != "time":
-        raise ValueError(f"{os.fspath(path)}: first column must be 'time', got {names[:1]}")
-    _check_columns(names, os.fspath(path), required)
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
-    if data.shape[0] == 0:
-        raise ValueError(f"{os.fspath(path)}: no data rows")
-    if data.shape[1] != len(names):
-        raise ValueError(
-            f"{os.fspath(path)}: {data.shape[1]} values per row but {len(names)} column names"
-        )
-    out = np.empty(data.shape[0], dtype=[(n, np.float64) for n in names])
-    for i, n in enumerate(names):
-        out[n] = data[:, i]
     return out

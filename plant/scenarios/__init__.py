@@ -1,6 +1,6 @@
 """The scenario catalogue: the built-in test cases of thesis chapter 6 and user scenario files.
 
-The built-ins are the TOML files in ``cosim/scenarios/``: the thesis's ``turn-180``, ``ramp``, ``two-bumps`` and
+The built-ins are the TOML files of this folder (``plant/scenarios/``): the thesis's ``turn-180``, ``ramp``, ``two-bumps`` and
 ``sine-dwell`` (Tables 6.1, 6.5, 6.9 and section 6.5) and the ISO 8608 random roads ``iso8608-<class>-<km/h>``;
 a scenario is named by its file stem.
 """
@@ -14,7 +14,7 @@ from plant.scenario import Scenario, ScenarioError, load_scenario
 __all__ = ["SCENARIO_DIR", "builtin_scenarios", "resolve_scenario", "scenario_path"]
 
 #: where the built-in scenario files live
-SCENARIO_DIR: Path = Path(__file__).resolve().parent / "scenarios"
+SCENARIO_DIR: Path = Path(__file__).resolve().parent
 
 
 def builtin_scenarios() -> dict[str, Path]:

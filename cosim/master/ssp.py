@@ -1,4 +1,4 @@
-"""SSP 1.0: export a :class:`~cosim.system.System` as an ``.ssp`` archive and load one back.
+"""SSP 1.0: export a :class:`~cosim.master.system.System` as an ``.ssp`` archive and load one back.
 
 An archive written by :func:`export_ssp` holds
 
@@ -20,7 +20,7 @@ ours) into a :class:`System`, parameter bindings included (inline and ``.ssv``, 
 later ones winning, system-level bindings over component-level ones, as SSP 1.0 says). What the master
 cannot do -- nested systems, signal dictionaries, parameter mappings, connection transformations, unit
 conversion, system connectors, components that are not FMUs -- fails with one
-:class:`~cosim.errors.ConfigurationError` line naming the element.
+:class:`~cosim.master.errors.ConfigurationError` line naming the element.
 """
 from __future__ import annotations
 

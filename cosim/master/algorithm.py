@@ -143,7 +143,7 @@ class FixedStepAlgorithm:
 
     Notes
     -----
-    Use one instance per :class:`~cosim.execution.Execution`: :meth:`setup`
+    Use one instance per :class:`~cosim.master.execution.Execution`: :meth:`setup`
     binds it to the simulators.
     """
 

@@ -1,7 +1,7 @@
 """The thesis's published chapter-6 numbers as plain data, each with its table number.
 
 Source: the thesis, chapter 6 "Results" (CarMaker simulations of the four test cases). The numbers are copied
-verbatim from the text; nothing here is computed. The report (:mod:`cosim.report`) puts them next to ours.
+verbatim from the text; nothing here is computed. The report (:mod:`cosim.study.report`) puts them next to ours.
 
 Names are ours, not the thesis's:
 
@@ -24,12 +24,8 @@ from types import MappingProxyType
 from typing import Mapping
 
 # --- names -----------------------------------------------------------------------------------------
-CONTROLLER_NAMES: Mapping[str, str] = MappingProxyType({
-    "passive": "Passive",
-    "hinf-ca": "H∞ with control allocation",
-    "lpv-hinf": "LPV-H∞",
-})
-"""Our CLI controller name -> the thesis's name for it."""
+THESIS_CONTROLLERS: tuple[str, ...] = ("passive", "hinf-ca", "lpv-hinf")
+"""Our controllers that the thesis reports results for (their labels, the thesis's names, are in the catalogue)."""
 
 SCENARIO_NAMES: Mapping[str, str] = MappingProxyType({
     "turn-180": "180 degree turn",

@@ -3,40 +3,31 @@
 An observer names the variables it wants (:meth:`Observer.variables`); the
 algorithm then fetches them together with the connected outputs -- one FMI
 get per component and type -- and publishes them on its
-:class:`~cosim.algorithm.ValueBoard`, from which the observer copies after each
+:class:`~cosim.master.algorithm.ValueBoard`, from which the observer copies after each
 step (:meth:`Observer.record`). Recording costs no extra FMI calls.
 
 * :class:`TimeSeriesObserver` -- every sample into a pre-allocated array;
   :meth:`~TimeSeriesObserver.result` gives an FMPy-style numpy structured array
   (``time`` first, then one field per variable).
 * :class:`LastValueObserver` -- only the latest sample.
-* :func:`write_csv` -- a result as CSV readable by ``fmpy.util.read_csv``.
 
-Partial results
----------------
 A run that stopped early (FMU error, Ctrl-C) still yields a well-formed
-result with the rows recorded so far. The CSV itself carries no marker (a
-comment line would break ``fmpy.util.read_csv`` and plain numpy readers):
-:func:`write_csv` with ``partial=True`` writes a sidecar file
-``<name>.csv.partial`` holding the error line next to it, and removes a stale
-sidecar when a complete result is written. Run metadata (``RunResult.partial``,
-and whatever run.json/metrics.json the caller writes) is the primary record.
+result with the rows recorded so far; :mod:`cosim.master.results` writes it.
 """
 
 from __future__ import annotations
 
-from pathlib import Path
 from typing import TYPE_CHECKING, Iterable, Sequence
 
 import numpy as np
 
-from .errors import ConfigurationError, CosimError
+from .errors import ConfigurationError
 
 if TYPE_CHECKING:  # pragma: no cover
     from .algorithm import ValueBoard
     from .system import System
 
-__all__ = ["Observer", "TimeSeriesObserver", "LastValueObserver", "write_csv", "parse_variable_list"]
+__all__ = ["Observer", "TimeSeriesObserver", "LastValueObserver", "parse_variable_list"]
 
 _RECORDABLE = ("Real", "Integer", "Boolean")
 _DTYPES = {"Real": np.float64, "Integer": np.int32, "Boolean": np.bool_}
@@ -249,53 +240,3 @@ class LastValueObserver(Observer):
 
 def _typed(x: float, vtype: str):
     return float(x) if vtype == "Real" else bool(x) if vtype == "Boolean" else int(x)
-
-
-def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error: str | None = None) -> Path:
-    """Write a structured result array as CSV readable by ``fmpy.util.read_csv``.
-
-    Parameters
-    ----------
-    path : str or Path
-    result : numpy structured array
-        ``time`` first, then scalar fields (as from :meth:`TimeSeriesObserver.result`).
-    partial : bool
-        The run stopped early: also write ``<path>.partial`` with ``error``
-        (see the module notes); a complete result removes that sidecar.
-    error : str, optional
-        The error line for the sidecar.
-
-    Returns
-    -------
-    Path
-        The CSV path.
-
-    Notes
-    -----
-    Header ``time,a,b,...`` without quotes; floats are written with
-    ``repr`` (shortest text that reads back to the same double), Integer as
-    integers, Boolean as 0/1.
-    """
-    path = Path(path)
-    names = result.dtype.names or ()
-    if not names or names[0] != "time":
-        raise CosimError("a result to write as CSV needs 'time' as its first field")
-    for n in names:
-        if any(ch in n for ch in ',"\n\r'):
-            raise CosimError(f"variable name {n!r} cannot be a CSV column name")
-    columns = []
-    for n in names:
-        col = result[n]
-        if col.dtype.kind == "f":
-            columns.append([repr(x) for x in col.astype(np.float64).tolist()])
-        else:
-            columns.append([str(int(x)) for x in col.tolist()])
-    lines = [",".join(names)]
-    lines.extend(",".join(row) for row in zip(*columns))
-    path.write_text("\n".join(lines) + "\n")
-    sidecar = path.with_name(path.name + ".partial")
-    if partial:
-        sidecar.write_text((error or "the run stopped early") + "\n")
-    elif sidecar.exists():
-        sidecar.unlink()
-    return path

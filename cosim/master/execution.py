@@ -1,8 +1,8 @@
 """The execution: owns time and the simulators, runs the algorithm, feeds observers.
 
 :class:`Execution` (libcosim's vocabulary) loads every component of a
-:class:`~cosim.system.System`, initializes them, steps them with a
-:class:`~cosim.algorithm.FixedStepAlgorithm` from ``start_time`` to
+:class:`~cosim.master.system.System`, initializes them, steps them with a
+:class:`~cosim.master.algorithm.FixedStepAlgorithm` from ``start_time`` to
 ``stop_time`` and lets observers record after every step. An FMU error or
 Ctrl-C puts it into the error state: the run stops, every FMU is terminated
 and freed, and :meth:`Execution.run` returns a :class:`RunResult` with

@@ -1,0 +1,152 @@
+"""Result I/O: a recorded run as CSV (write and read) and strict JSON.
+
+Side by side, as FMPy keeps ``read_csv`` and ``write_csv`` together.
+
+Partial results
+---------------
+A run that stopped early (FMU error, Ctrl-C) still yields a well-formed result with the rows recorded so far.
+The CSV itself carries no marker (a comment line would break ``fmpy.util.read_csv`` and plain numpy readers):
+:func:`write_csv` with ``partial=True`` writes a sidecar file ``<name>.csv.partial`` holding the error line next
+to it, and removes a stale sidecar when a complete result is written.  Run metadata (``RunResult.partial``, and
+whatever metrics.json the caller writes) is the primary record.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .errors import CosimError
+
+__all__ = ["write_csv", "read_csv", "to_json", "write_json"]
+
+
+def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error: str | None = None) -> Path:
+    """Write a structured result array as CSV readable by ``fmpy.util.read_csv``.
+
+    Parameters
+    ----------
+    path : str or Path
+    result : numpy structured array
+        ``time`` first, then scalar fields (as from :meth:`TimeSeriesObserver.result`).
+    partial : bool
+        The run stopped early: also write ``<path>.partial`` with ``error``
+        (see the module notes); a complete result removes that sidecar.
+    error : str, optional
+        The error line for the sidecar.
+
+    Returns
+    -------
+    Path
+        The CSV path.
+
+    Notes
+    -----
+    Header ``time,a,b,...`` without quotes; floats are written with
+    ``repr`` (shortest text that reads back to the same double), Integer as
+    integers, Boolean as 0/1.
+    """
+    path = Path(path)
+    names = result.dtype.names or ()
+    if not names or names[0] != "time":
+        raise CosimError("a result to write as CSV needs 'time' as its first field")
+    for n in names:
+        if any(ch in n for ch in ',"\n\r'):
+            raise CosimError(f"variable name {n!r} cannot be a CSV column name")
+    columns = []
+    for n in names:
+        col = result[n]
+        if col.dtype.kind == "f":
+            columns.append([repr(x) for x in col.astype(np.float64).tolist()])
+        else:
+            columns.append([str(int(x)) for x in col.tolist()])
+    lines = [",".join(names)]
+    lines.extend(",".join(row) for row in zip(*columns))
+    path.write_text("\n".join(lines) + "\n")
+    sidecar = path.with_name(path.name + ".partial")
+    if partial:
+        sidecar.write_text((error or "the run stopped early") + "\n")
+    elif sidecar.exists():
+        sidecar.unlink()
+    return path
+
+
+def read_csv(path: str | os.PathLike, required: Sequence[str] = ()) -> np.ndarray:
+    """Read a recorded ``result.csv`` into a numpy structured array.
+
+    The first line holds the column names (optionally double-quoted, as ``fmpy.util.write_csv``
+    writes them), the first column is ``time``; every other line is one sample of floats.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        CSV file.
+    required : sequence of str, optional
+        Columns that must be present.
+
+    Returns
+    -------
+    numpy structured array
+        One float64 field per column.
+
+    Raises
+    ------
+    ValueError
+        If the file has no data rows, the first column is not ``time``, or a required column
+        is absent (the message names the missing columns).
+    """
+    with open(path, "r", encoding="utf-8") as fh:
+        header = fh.readline()
+    names = [n.strip().strip('"').strip() for n in header.rstrip("\r\n").split(",")]
+    if not names or names[0] != "time":
+        raise ValueError(f"{os.fspath(path)}: first column must be 'time', got {names[:1]}")
+    missing = [c for c in required if c not in names]
+    if missing:
+        raise ValueError(f"{os.fspath(path)} lacks required column(s): {', '.join(missing)}")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+    if data.shape[0] == 0:
+        raise ValueError(f"{os.fspath(path)}: no data rows")
+    if data.shape[1] != len(names):
+        raise ValueError(
+            f"{os.fspath(path)}: {data.shape[1]} values per row but {len(names)} column names"
+        )
+    out = np.empty(data.shape[0], dtype=[(n, np.float64) for n in names])
+    for i, n in enumerate(names):
+        out[n] = data[:, i]
+    return out
+
+
+def to_json(value: Any) -> Any:
+    """``value`` as plain JSON types: mappings, sequences, numpy scalars and arrays converted; NaN and inf as None.
+
+    The result is strict JSON for ``json.dumps`` (which would otherwise write ``NaN``).
+    """
+    if isinstance(value, Mapping):
+        return {str(k): to_json(x) for k, x in value.items()}
+    if isinstance(value, (list, tuple, set)):
+        return [to_json(x) for x in value]
+    if isinstance(value, np.ndarray):
+        return to_json(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        x = float(value)
+        return x if math.isfinite(x) else None
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    return str(value)
+
+
+def write_json(path: str | os.PathLike, data: Mapping) -> Path:
+    """Write ``data`` as strict JSON (:func:`to_json`), indented, with a final newline."""
+    path = Path(path)
+    path.write_text(json.dumps(to_json(data), indent=2) + "\n")
+    return path

@@ -1,0 +1,95 @@
+"""Run the car system of a run specification and write result.csv, metrics.json and figures.
+
+One run: scenario file -> road FMU -> vehicle FMU <-> controller FMU, recorded by a time-series observer,
+then metrics (:mod:`cosim.study.metrics`) and figures (:mod:`cosim.study.report`).  The inputs were checked
+when the :class:`~cosim.study.spec.RunSpec` was made; nothing here validates them again.
+"""
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
+
+from cosim.master.execution import simulate_system
+from cosim.master.results import write_csv, write_json
+
+from . import metrics as metrics_mod
+from .record import RunRecord
+from .report import write_run_report
+from .spec import RunSpec
+
+__all__ = ["RESULT_COLUMNS", "run", "write_run_files"]
+
+#: the columns of result.csv after 'time': vehicle outputs, controller commands, road/manoeuvre signals
+RESULT_COLUMNS: list[tuple[str, str]] = (
+    [("vehicle", n) for n in VEHICLE_OUTPUTS] + [("controller", n) for n in COMMANDS]
+    + [("road", n) for n in ROAD_OUTPUTS]
+)
+
+
+def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[[float, float], None] | None = None,
+        figures: bool = True) -> RunRecord:
+    """Run the car system of ``spec``.
+
+    Parameters
+    ----------
+    spec
+        The run (:func:`cosim.study.spec.make_run_spec`).
+    out_dir
+        Where to write ``result.csv``, ``metrics.json``, ``report.md`` and figures; None writes nothing.
+    progress
+        Called as ``progress(time, stop_time)`` after each step (for a progress bar).
+    figures
+        Also write the single-run figures and report.
+
+    Returns
+    -------
+    RunRecord
+        Result array, metrics, and the error line (None when the run completed).
+    """
+    started = time.perf_counter()
+    outcome = simulate_system(spec.system(), stop_time=spec.stop_time, step_size=spec.step_size,
+                              algorithm=spec.algorithm, record=RESULT_COLUMNS, names="flat", progress=progress)
+    wall = time.perf_counter() - started
+    result = outcome.samples if outcome.samples is not None else np.zeros(0, dtype=[("time", float)])
+    p = spec.vehicle_params
+    if len(result) >= 2:
+        metrics = metrics_mod.compute_metrics(
+            result, scenario=spec.scenario_name, controller=spec.controller.name, step_size_s=spec.step_size,
+            stop_time_s=spec.stop_time, c_min=p.damper_c_min, c_max=p.damper_c_max,
+            # a passive torsion bar is not an actuator: its force has no actuator limit to violate
+            arb_force_limit=p.arb_force_max if spec.controller.active_arb else math.inf,
+            wall_time_s=wall, partial=outcome.partial, lateral=spec.source.scenario.lateral)
+    else:
+        metrics = _empty_metrics(spec, wall)
+    if outcome.error:
+        metrics["run"]["error"] = outcome.error
+    record = RunRecord(spec.scenario_name, spec.controller.name, result, metrics, outcome.error)
+    if out_dir is not None:
+        record.files = write_run_files(record, Path(out_dir), figures=figures and len(result) >= 2)
+    return record
+
+
+def _empty_metrics(spec: RunSpec, wall: float) -> dict:
+    nan = float("nan")
+    return {"scenario": spec.scenario_name, "controller": spec.controller.name, "step_size_s": spec.step_size,
+            "stop_time_s": spec.stop_time,
+            "rms": {k: nan for k in ("roll_deg", "roll_rate_deg_s", "pitch_deg", "pitch_rate_deg_s", "heave_acc_m_s2")},
+            "iso2631": {k: nan for k in ("vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2")},
+            "constraint": {"damper_c_min": nan, "damper_c_max": nan, "violations": 0},
+            "run": {"wall_time_s": wall, "real_time_factor": 0.0, "partial": True}}
+
+
+def write_run_files(record: RunRecord, out_dir: Path, *, figures: bool = True) -> list[Path]:
+    """Write result.csv (marked partial if so), metrics.json and, optionally, figures and report.md."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    files = [write_csv(out_dir / "result.csv", record.result, partial=record.partial, error=record.error),
+             write_json(out_dir / "metrics.json", record.metrics)]
+    if figures:
+        files.append(write_run_report(record, out_dir))  # writes its figures into out_dir/figures
+    return files
