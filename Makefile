@@ -1,6 +1,6 @@
 # Two commands do all the set-up on a fresh machine (Python >= 3.10 with venv):
 #   make report   - create .venv, install, build every FMU, run every scenario with every controller, write the report
-#   make test     - create .venv, install, run the test suite
+#   make test     - create .venv, install, run the linter and the test suite
 PYTHON ?= python3
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -23,6 +23,7 @@ report: install
 	$(BIN)/cosim compare --fmu-dir $(FMUS) --out $(OUT)
 
 test: install
+	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 -q
 
 benchmark: install

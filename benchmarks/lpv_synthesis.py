@@ -15,10 +15,9 @@ from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
 from cosim.study.metrics import compute_metrics, improvements
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
-
+from plant.scenarios import SCENARIO_DIR
 
 
 def metrics(result, name, ctrl, p, stop):

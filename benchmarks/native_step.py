@@ -29,15 +29,16 @@ from pathlib import Path
 import fmpy
 import numpy as np
 
-from plant.scenarios import builtin_scenarios
-from cosim.study.car import car_system
+from controllers.catalogue import CONTROLLERS as CATALOGUE  # noqa: E402
 from cosim.master.execution import simulate_system
 from cosim.master.simulator import Simulator
+from cosim.study.car import car_system
+from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASUREMENTS
 
 REPO = Path(__file__).resolve().parents[1]
-CONTROLLERS = {"passive": "Passive", "lqr-ca": "LqrCa", "hinf-ca": "HinfCa", "lpv-hinf": "LpvHinf",
-               "skyhook": "Skyhook", "groundhook": "Groundhook", "add": "Add", "sh-add": "ShAdd"}
+#: CLI name -> FMU model identifier of every catalogued controller
+CONTROLLERS = {name: entry.model_identifier for name, entry in CATALOGUE.items()}
 STEP = 1e-3
 
 

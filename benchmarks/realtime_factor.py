@@ -17,9 +17,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from cosim.study.car import car_system  # noqa: E402
 from cosim.master.execution import simulate_system  # noqa: E402
-from cosim.study.experiment import RESULT_COLUMNS
+from cosim.study.car import car_system  # noqa: E402
+from cosim.study.experiment import RESULT_COLUMNS  # noqa: E402
 from cosim.study.spec import load_scenario_source  # noqa: E402
 
 

@@ -22,9 +22,9 @@ from controllers import baselines  # noqa: E402
 from controllers.closed_loop import simulate_closed_loop  # noqa: E402
 from controllers.passive import PassiveController  # noqa: E402
 from cosim.study.metrics import compute_metrics  # noqa: E402
-from plant.scenarios import SCENARIO_DIR  # noqa: E402
 from plant.params import load_params  # noqa: E402
 from plant.scenario import load_scenario  # noqa: E402
+from plant.scenarios import SCENARIO_DIR  # noqa: E402
 
 SCENARIOS = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 KEYS = [("rms", "roll_deg"), ("rms", "roll_rate_deg_s"), ("iso2631", "vertical_acc_wk_m_s2"),

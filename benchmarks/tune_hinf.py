@@ -21,9 +21,9 @@ from controllers.generalized_plant import HinfWeights  # noqa: E402
 from controllers.hinf import WEIGHTS, HinfCaController, design  # noqa: E402
 from controllers.passive import PassiveController  # noqa: E402
 from cosim.study.metrics import compute_metrics, improvements  # noqa: E402
-from plant.scenarios import SCENARIO_DIR  # noqa: E402
 from plant.params import load_params  # noqa: E402
 from plant.scenario import load_scenario  # noqa: E402
+from plant.scenarios import SCENARIO_DIR  # noqa: E402
 
 SCENARIOS = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 ROOT = Path(__file__).resolve().parents[1]
@@ -73,7 +73,8 @@ def print_table(res: dict) -> None:
         ip, ic = r["passive"]["iso2631"], r["hinf"]["iso2631"]
         print(f"{name:11s} {imp['roll_deg']:7.2f} {imp['roll_rate_deg_s']:7.2f} {imp['pitch_deg']:7.2f} "
               f"{imp['pitch_rate_deg_s']:7.2f} | {ip['vertical_acc_wk_m_s2']:8.4f} {ic['vertical_acc_wk_m_s2']:8.4f} | "
-              f"{ip['roll_acc_we_rad_s2']:8.4f} {ic['roll_acc_we_rad_s2']:8.4f} | {r['hinf']['constraint']['violations']}")
+              f"{ip['roll_acc_we_rad_s2']:8.4f} {ic['roll_acc_we_rad_s2']:8.4f} | "
+              f"{r['hinf']['constraint']['violations']}")
 
 
 def main() -> None:

@@ -17,9 +17,9 @@ from controllers import lpv
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
 from cosim.study.metrics import compute_metrics, improvements
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
+from plant.scenarios import SCENARIO_DIR
 
 NAMES = ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 PASSIVE_CACHE = Path("/tmp/lpv_tune_passive.json")

@@ -22,7 +22,8 @@ Blocks and signals (everything below is the *scaled* problem that ``control.hinf
   channel enters y with unit gain (D21 = [*, I], full row rank) and y is dimensionless.
 * performance: W_k (5.11, second-order ISO 2631 approximation) on the heave acceleration, first-order (3.31)
   weights on roll, roll rate, roll acceleration, pitch and pitch rate, each divided by the signal's nominal
-  size; a static weight on the four suspension deflections (travel to the bump stops); W_u (5.10)-type high-pass weights on the commands, scaled by the actuator limits, with the damper and
+  size; a static weight on the four suspension deflections (travel to the bump stops); W_u (5.10)-type high-pass
+  weights on the commands, scaled by the actuator limits, with the damper and
   ARB bandwidths.
 
 Scaling: forces enter in units of ``force_scale`` (~1e3 N), measurements in units of their noise, disturbances
@@ -32,8 +33,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-import numpy as np
 import control
+import numpy as np
 
 from plant.linear_model import INPUT_NAMES, corner_matrix, full_car_model
 from plant.params import VehicleParams

@@ -24,11 +24,10 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict
 from typing import Sequence
 
-import numpy as np
 import control
+import numpy as np
 
 from plant.linear_model import DISTURBANCE_NAMES, MEASURED_DISTURBANCE_NAMES, full_car_model
 from plant.params import VehicleParams, ride_parameters
@@ -36,8 +35,7 @@ from plant.signals import MEASUREMENTS, per_corner
 
 from .allocation import allocate
 from .artifact import DesignArtifact
-from .generalized_plant import (CONTROL_INPUTS, MEASURED, PERF_OUTPUTS, HinfWeights,
-                                generalized_plant)
+from .generalized_plant import CONTROL_INPUTS, MEASURED, PERF_OUTPUTS, HinfWeights, generalized_plant
 
 DESIGN_VERSION = "hinf-ca-2"
 CONTROLLER_NAME = "hinf-ca"
@@ -46,7 +44,8 @@ DEFAULT_REALLOCATE = False
 # The one weight set (all scenarios), reasons in the module docstring of generalized_plant and in WEIGHT_NOTES.
 WEIGHTS = HinfWeights()
 WEIGHT_NOTES = {
-    "heave_acc": "W_k (5.11) / 0.1 m/s^2: the ISO 2631 vertical band; heavier than 0.2-0.5 kept two-bumps W_k below passive",
+    "heave_acc": "W_k (5.11) / 0.1 m/s^2: the ISO 2631 vertical band; heavier than 0.2-0.5 kept two-bumps W_k "
+                 "below passive",
     "roll": "(3.31) M=2, A=0.02, w_B=0.7 Hz, /0.5 deg: integral-like, removes steady roll in turns; A=1e-3 made "
             "gamma = roll-sensor noise at DC (gamma ~ noise/(A scale)) and left every other channel slack",
     "roll_rate, roll_acc": "(3.31) A=0.5, w_B=3 Hz, /5 deg/s, /1 rad/s^2: damp the roll mode (more roll_acc weight "
@@ -120,7 +119,8 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         "weight_notes": WEIGHT_NOTES,
         "gamma": float(gamma),
         "rcond": [float(r) for r in np.atleast_1d(rcond)],
-        "solver": "slycot sb10ad (the routine of control.hinfsyn): job 1 bisection from 1e3, then job 4 at the smallest gamma = 1.03^k gamma_est certified by control.norm",
+        "solver": "slycot sb10ad (the routine of control.hinfsyn): job 1 bisection from 1e3, then job 4 at the "
+                  "smallest gamma = 1.03^k gamma_est certified by control.norm",
         "status": "optimal" if np.isfinite(gamma) else "failed",
         "synthesis_time_s": syn_time,
         "generalized_plant_order": P.nstates,

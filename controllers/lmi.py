@@ -25,8 +25,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
 import cvxpy as cp
+import numpy as np
 from scipy.linalg import null_space
 
 

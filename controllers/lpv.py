@@ -24,8 +24,8 @@ import itertools
 import time
 from typing import Sequence
 
-import numpy as np
 import control
+import numpy as np
 from scipy.linalg import expm
 
 from plant.params import VehicleParams, ride_parameters

@@ -26,11 +26,10 @@ Signals (all normalised by their expected sizes before the LMIs; the scaling is 
 """
 from __future__ import annotations
 
-import itertools
 from dataclasses import asdict, dataclass, field
 
-import numpy as np
 import control
+import numpy as np
 from scipy.linalg import matrix_balance
 
 from plant.linear_model import _deflection_maps, _force_to_accelerations, _matrices

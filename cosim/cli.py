@@ -144,9 +144,9 @@ def _car_fmus(args: argparse.Namespace, controller: str):
 
 def _spec(args: argparse.Namespace, source, controller: str):
     """The run specification of one (scenario, controller) pair of the command line, checked once."""
-    from .study.spec import make_run_spec
-
     from controllers.catalogue import SAMPLE_TIME_S
+
+    from .study.spec import make_run_spec
 
     step = args.step_size if args.step_size is not None else SAMPLE_TIME_S
     return make_run_spec(source, controller, _car_fmus(args, controller), step_size=step,
@@ -266,8 +266,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         record = _run(spec, out / spec.scenario_name / spec.controller.name, name)
         records.append(record)
         status = "PARTIAL: " + record.error if record.error else "ok"
-        print(f"{spec.scenario_name:<12} {spec.controller.name:<10} {record.metrics['run']['wall_time_s']:6.1f} s wall  "
-              f"{status}")
+        wall = record.metrics["run"]["wall_time_s"]
+        print(f"{spec.scenario_name:<12} {spec.controller.name:<10} {wall:6.1f} s wall  {status}")
         if record.error:
             failed.append(f"{name}: {record.error}")
     designs = _design_summaries(controllers)
@@ -322,8 +322,8 @@ def _builtin_names() -> list[str]:
 def cmd_metrics(args: argparse.Namespace) -> int:
     from plant.params import load_params
 
-    from .study import metrics as m
     from .master.results import read_csv, to_json
+    from .study import metrics as m
 
     path = Path(args.file)
     if not path.is_file():
@@ -395,7 +395,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     folder = Path(args.native_dir) if args.native else Path(args.fmu_dir)
     files = [Path(f) for f in args.fmus] or sorted(folder.glob("*.fmu"))
     if not files:
-        raise UsageError(f"no FMUs given and none found in {folder} (run 'cosim build{' --native' if args.native else ''}' first)")
+        build = "cosim build --native" if args.native else "cosim build"
+        raise UsageError(f"no FMUs given and none found in {folder} (run '{build}' first)")
     bad = 0
     for f in files:
         if not f.is_file():
@@ -430,7 +431,8 @@ def make_parser() -> argparse.ArgumentParser:
     def run_options(p: argparse.ArgumentParser) -> None:
         p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), help="folder with the built FMUs (built if missing)")
         p.add_argument("--step-size", type=_positive_float("--step-size"), default=1e-3, help="communication step [s]")
-        p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=None, help="stop time [s] (default: scenario duration)")
+        p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=None,
+                       help="stop time [s] (default: scenario duration)")
         p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter override, e.g. mass=2400 or vehicle.k_t=250000 (repeatable)")
         p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
@@ -474,7 +476,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--active-arb", action="store_true", help="check ARB forces against the actuator limit")
     p.set_defaults(func=cmd_metrics)
 
-    p = sub.add_parser("synthesize", help="synthesise the designed controllers (cached) and print gamma, poles, margins, time")
+    p = sub.add_parser("synthesize",
+                       help="synthesise the designed controllers (cached) and print gamma, poles, margins, time")
     p.add_argument("--controller", action="append", help="controller (repeatable; default: all designed ones)")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache folder")
     p.add_argument("--json", default=None, help="also write the summaries to this JSON file")

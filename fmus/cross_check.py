@@ -17,8 +17,8 @@ import math
 from pathlib import Path
 
 import fmpy
-from fmpy.util import read_csv
 import numpy as np
+from fmpy.util import read_csv
 
 from plant.params import load_params
 from plant.signals import CORNERS, MEASUREMENTS, VEHICLE_INPUTS, VEHICLE_OUTPUTS
@@ -35,7 +35,7 @@ README = """# {name}: FMI cross-check files
 |---|---|
 | `{name}.fmu` | the FMU (FMI 2.0 co-simulation) |
 | `{name}_in.csv` | input signals, one row per communication step (header `time,<inputs...>`; {inputs}) |
-| `{name}_ref.csv` | reference outputs: `fmpy.simulate_fmu({name}.fmu, input=<{name}_in.csv>, output_interval=StepSize)` |
+| `{name}_ref.csv` | outputs of `fmpy.simulate_fmu({name}.fmu, input=<{name}_in.csv>, output_interval=StepSize)` |
 | `{name}_ref.opt` | `StartTime`, `StopTime`, `StepSize`, `RelTol` of that simulation |
 
 Inputs: {what}.
@@ -261,8 +261,9 @@ def main(argv: list[str] | None = None) -> int:
     os._exit(0)  # skip the interpreter shutdown (see write_cross_checks)
 
 
-__all__ = ["write_cross_checks", "verify", "verify_in_subprocess", "write_cross_check", "cross_check_inputs", "simulate", "deviation", "read_opt", "times",
-           "vehicle_excitation", "recorded_measurements", "REL_TOL", "STEP_SIZE", "STOP_TIME", "START_TIME"]
+__all__ = ["write_cross_checks", "verify", "verify_in_subprocess", "write_cross_check", "cross_check_inputs",
+           "simulate", "deviation", "read_opt", "times", "vehicle_excitation",
+           "recorded_measurements", "REL_TOL", "STEP_SIZE", "STOP_TIME", "START_TIME"]
 
 assert math.isclose(STOP_TIME / STEP_SIZE, round(STOP_TIME / STEP_SIZE))
 

@@ -24,7 +24,8 @@ ROAD_PARAMETERS = parameter_names()
 
 class Road(ProjectSlave):
     author = "semiactive-cosim"
-    description = "Road profile (4 wheels, rear delayed by wheelbase/speed) and manoeuvre (a_x, a_y, steer) of a scenario"
+    description = ("Road profile (4 wheels, rear delayed by wheelbase/speed) and manoeuvre (a_x, a_y, steer) "
+                   "of a scenario")
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)

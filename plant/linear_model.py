@@ -12,8 +12,8 @@ The ARB force of an axle enters left with +, right with - (4.6).
 """
 from __future__ import annotations
 
-import numpy as np
 import control
+import numpy as np
 
 from .params import VehicleParams
 from .signals import CORNERS, STATE_NAMES, per_corner

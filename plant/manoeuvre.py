@@ -45,8 +45,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from plant.scenario import (ConstantLongitudinal, Lateral, Longitudinal, NoLateral, NoLongitudinal, Scenario,
-                            SineDwell, Turn)
+from plant.scenario import (
+    ConstantLongitudinal,
+    Lateral,
+    Longitudinal,
+    NoLateral,
+    NoLongitudinal,
+    Scenario,
+    SineDwell,
+    Turn,
+)
 from plant.signals import MANOEUVRE
 
 __all__ = [

@@ -30,9 +30,9 @@ left by the steps, exactly, for ``x >= last feature end + L + dx``; dx = 1 mm, t
 
 Numerics: the first mean is evaluated exactly, from the closed-form integral of each feature (so a step sits
 exactly where the file puts it), on a grid of spacing dx ≈ 1 mm with ``L / 2`` a whole number of steps; the
-second mean is the trapezoidal rule on that grid; the slope is the exact derivative of the second mean. What it is not: a real tyre cannot follow a sharp *drop*
-either and loses contact; this filter is symmetric and keeps the wheel on an effective road. It is an input
-smoothing, not a tyre model.
+second mean is the trapezoidal rule on that grid; the slope is the exact derivative of the second mean. What it
+is not: a real tyre cannot follow a sharp *drop* either and loses contact; this filter is symmetric and keeps
+the wheel on an effective road. It is an input smoothing, not a tyre model.
 
 Random roads (ISO 8608)
 -----------------------

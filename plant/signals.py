@@ -1,4 +1,5 @@
-"""The one list of signal names shared by the vehicle, the road, the controllers, the FMUs, the recorder and the metrics.
+"""The one list of signal names (and their units) shared by the vehicle, the road, the controllers, the FMUs,
+the recorder and the metrics.
 
 Corner suffixes follow the thesis order (4.8): front-left, front-right, rear-left, rear-right.
 All values are SI (m, m/s, m/s^2, rad, rad/s, rad/s^2, N, N*s/m); names carry a unit only where it is

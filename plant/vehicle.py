@@ -161,7 +161,8 @@ class EvaluationVehicle:
             m_z += xs[i] * fy - ys[i] * fx
         return alpha, f_wheel, f_lat, f_y_total, m_z
 
-    def evaluate(self, x: Sequence[float], u: Sequence[float], *, detail: bool = True) -> tuple[list[float], dict | None]:
+    def evaluate(self, x: Sequence[float], u: Sequence[float], *,
+                 detail: bool = True) -> tuple[list[float], dict | None]:
         """Right-hand side and the corner quantities at state ``x`` and inputs ``u``.
 
         Parameters

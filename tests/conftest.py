@@ -1,11 +1,56 @@
-"""Shared pytest fixtures."""
+"""Shared pytest fixtures, the ``fmu`` marker, and the FMUs built once per test session.
 
+Every test that builds or runs an FMU carries the ``fmu`` marker: tests that use one of the FMU fixtures below
+get it automatically (:func:`pytest_collection_modifyitems`), the others say so with ``@pytest.mark.fmu``.
+``pytest -m "not fmu"`` then runs the physics, control, metrics and parser tests without building any FMU.
+
+The project's FMUs are built once per session, not once per xdist worker: the first worker builds them into a
+folder shared by the session's workers (next to their temporary folders) under a file lock, the others wait
+and reuse it.
+"""
+from __future__ import annotations
+
+import fcntl
+import os
+import shutil
 import sys
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
+from tests.support import require_compiler
+
 FIXTURES = Path(__file__).parent / "fixtures"
+
+#: fixtures that build or run FMUs: a test using one of them is marked ``fmu``
+FMU_FIXTURES = frozenset({"cosim_test_fmus", "built_fmus", "native_fmus", "faulty_fmu_dir", "accumulator_fmu",
+                          "c_host", "closed_loops", "recorded_inputs"})
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    for item in items:
+        if FMU_FIXTURES.intersection(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.fmu)
+
+
+def _shared_once(tmp_path_factory: pytest.TempPathFactory, name: str, build: Callable[[Path], None]) -> Path:
+    """``build(folder)`` run once per test session, whichever xdist worker gets here first."""
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # shared by the session's workers
+    folder = base / f"shared_{name}"
+    with open(base / f"shared_{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            if not (folder / ".complete").is_file():
+                shutil.rmtree(folder, ignore_errors=True)
+                folder.mkdir(parents=True)
+                build(folder)
+                (folder / ".complete").write_text("built\n")
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
+    return folder
 
 
 @pytest.fixture(scope="session")
@@ -30,12 +75,19 @@ def cosim_test_fmus(tmp_path_factory) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> Path:
-    """The project's FMUs (vehicle, road, every controller), built once per session (per xdist worker).
+    """The project's FMUs (vehicle, road, every controller), built once per test session.
 
     Designed controllers take their artifacts from controllers/designs (shipped) or the build/synthesis cache.
     """
     from fmus.build import build_all
 
-    out = tmp_path_factory.mktemp("fmus")
-    build_all(out)
-    return out
+    return _shared_once(tmp_path_factory, "fmus", lambda folder: build_all(folder))
+
+
+@pytest.fixture(scope="session")
+def native_fmus(tmp_path_factory) -> Path:
+    """Every native controller FMU (with cross-check files), built once per test session."""
+    require_compiler()
+    from fmus.native import build_native_all
+
+    return _shared_once(tmp_path_factory, "native", lambda folder: build_native_all(folder))

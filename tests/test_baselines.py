@@ -12,23 +12,24 @@ from controllers.baselines import BASELINES, DEFAULT_GAINS, make_baseline
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
 from cosim.study.metrics import compute_metrics
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
+from plant.scenarios import SCENARIO_DIR
 from plant.signals import COMMANDS, MEASUREMENTS
 
 P = load_params()
-I = {n: MEASUREMENTS.index(n) for n in MEASUREMENTS}
+IDX = {n: MEASUREMENTS.index(n) for n in MEASUREMENTS}
 VARIANTS = [("skyhook", {}), ("skyhook", {"on_off": True}), ("groundhook", {}), ("add", {}), ("sh-add", {})]
 
 
 def _meas(heave_rate=0.0, roll=0.0, roll_rate=0.0, pitch_rate=0.0, wheel_v=0.0, defl_rate=0.0, a_y=0.0):
     m = [0.0] * len(MEASUREMENTS)
-    m[I["heave_rate"]], m[I["roll"]], m[I["roll_rate"]], m[I["pitch_rate"]] = heave_rate, roll, roll_rate, pitch_rate
-    m[I["a_y"]] = a_y
+    m[IDX["heave_rate"]], m[IDX["roll"]] = heave_rate, roll
+    m[IDX["roll_rate"]], m[IDX["pitch_rate"]] = roll_rate, pitch_rate
+    m[IDX["a_y"]] = a_y
     for c in ("fl", "fr", "rl", "rr"):
-        m[I[f"wheel_v_{c}"]] = wheel_v
-        m[I[f"defl_rate_{c}"]] = defl_rate
+        m[IDX[f"wheel_v_{c}"]] = wheel_v
+        m[IDX[f"defl_rate_{c}"]] = defl_rate
     return m
 
 
@@ -41,7 +42,7 @@ def test_commands_within_the_limits(m, variant):
     name, opts = VARIANTS[variant]
     law = make_baseline(name, P, **opts)
     m = list(m)
-    m[I["a_y"]] *= 5.0
+    m[IDX["a_y"]] *= 5.0
     for _ in range(3):
         u = law.step(m)
         assert len(u) == len(COMMANDS)

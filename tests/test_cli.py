@@ -43,6 +43,7 @@ def test_list_names_scenarios_and_controllers(capsys):
         assert name in out
 
 
+@pytest.mark.fmu
 def test_build_writes_all_fmus(capsys, tmp_path):
     code, out, _ = _cosim(capsys, "build", "--out", tmp_path / "fmus")
     assert code == 0

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from cosim.study.car import car_system
 from cosim.master.execution import simulate_system
+from cosim.study.car import car_system
 from cosim.study.experiment import RESULT_COLUMNS
 from cosim.study.spec import load_scenario_source
 from plant.manoeuvre import Manoeuvre, SingleTrack

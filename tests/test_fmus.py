@@ -6,17 +6,20 @@ import zipfile
 
 import fmpy
 import numpy as np
-from fmpy import calloc, free
-from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                       fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 import pytest
+from fmpy import calloc, free
+from fmpy.fmi2 import (
+    FMU2Slave,
+    fmi2CallbackAllocateMemoryTYPE,
+    fmi2CallbackFreeMemoryTYPE,
+    fmi2CallbackFunctions,
+    fmi2CallbackLoggerTYPE,
+)
 from fmpy.validation import validate_fmu
 
+from fmus.build import FMUS
 from plant.params import load_params
 from plant.signals import COMMANDS, MEASUREMENTS, ROAD_OUTPUTS, VEHICLE_INPUTS, VEHICLE_OUTPUTS
-
-
-from fmus.build import FMUS
 
 FMU_NAMES = [spec.model_identifier for spec in FMUS]  # vehicle, road, passive and every designed controller
 CONTROLLER_FMUS = [spec.model_identifier for spec in FMUS if spec.is_controller]

@@ -5,7 +5,6 @@ instances in one system, and checked against the analytic solution and an indepe
 """
 from __future__ import annotations
 
-import shutil
 import subprocess
 import zipfile
 from pathlib import Path
@@ -17,20 +16,19 @@ from fmpy.validation import validate_fmu
 
 from cosim.master.execution import simulate_system
 from cosim.master.system import Component, System, connect
+from tests.support import require_compiler
 
 SOURCE = Path(__file__).parent / "fixtures" / "c_fmu"
-CC = shutil.which("cc") or shutil.which("gcc")
 
 
 @pytest.fixture(scope="module")
 def accumulator_fmu(tmp_path_factory) -> Path:
-    if CC is None:
-        pytest.skip("no C compiler on this machine")
+    cc = require_compiler()
     work = tmp_path_factory.mktemp("c_fmu")
     headers = Path(fmpy.__file__).parent / "c-code"
     binary = work / "binaries" / "linux64" / "accumulator.so"
     binary.parent.mkdir(parents=True)
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Werror", "-Wno-unused-parameter", "-shared", "-fPIC",
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Werror", "-Wno-unused-parameter", "-shared", "-fPIC",
                     f"-I{headers}", str(SOURCE / "accumulator.c"), "-o", str(binary)], check=True)
     fmu = work / "Accumulator.fmu"
     with zipfile.ZipFile(fmu, "w") as z:

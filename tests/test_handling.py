@@ -9,11 +9,11 @@ import pytest
 
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from plant.scenarios import resolve_scenario
 from cosim.study.handling import fmvss126_criteria, handling_metrics
 from plant.fmvss126 import STANDARD_GRAVITY, slowly_increasing_steer
 from plant.manoeuvre import SingleTrack
 from plant.params import load_params
+from plant.scenarios import resolve_scenario
 from plant.signals import VEHICLE_OUTPUTS
 from plant.tire import MagicFormulaTire
 from plant.vehicle import EvaluationVehicle
@@ -163,7 +163,8 @@ def _synthetic(decay: bool):
     t = np.arange(0.0, 6.0, 1e-3)
     start, f, dwell = 1.0, 0.7, 0.5
     cos_s = start + 1 / f + dwell
-    steer = np.where((t > start) & (t < start + 0.5 / f), 0.1, np.where((t >= start + 0.5 / f) & (t < cos_s), -0.1, 0.0))
+    steer = np.where((t > start) & (t < start + 0.5 / f), 0.1,
+                     np.where((t >= start + 0.5 / f) & (t < cos_s), -0.1, 0.0))
     r = np.where(t < start + 0.5 / f, 0.2 * (t > start), -0.5)             # reversal peak -0.5 rad/s
     if decay:
         r = np.where(t > cos_s, -0.5 * np.exp(-(t - cos_s) / 0.2), r)
@@ -211,8 +212,8 @@ def test_sample_many_does_not_advance_the_turn_driver():
 def test_steered_turn_through_the_master_equals_the_in_process_loop(built_fmus):
     """Road (driver) <- vehicle yaw rate, vehicle two-track mode, H-inf controller measuring the car's a_y."""
     from controllers.registry import make_controller, synthesize
-    from cosim.study.car import car_system
     from cosim.master.execution import simulate_system
+    from cosim.study.car import car_system
     from cosim.study.experiment import RESULT_COLUMNS
     from cosim.study.spec import load_scenario_source
 

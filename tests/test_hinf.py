@@ -9,14 +9,20 @@ import pytest
 
 from controllers import hinf
 from controllers.closed_loop import simulate_closed_loop
-from controllers.generalized_plant import (CONTROL_INPUTS, EXOGENOUS, MEAS_OUTPUTS, MEASURED, PERF_OUTPUTS,
-                                           dimensions, generalized_plant)
+from controllers.generalized_plant import (
+    CONTROL_INPUTS,
+    EXOGENOUS,
+    MEAS_OUTPUTS,
+    MEASURED,
+    PERF_OUTPUTS,
+    dimensions,
+    generalized_plant,
+)
 from controllers.passive import PassiveController
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
+from plant.scenarios import SCENARIO_DIR
 from plant.signals import COMMANDS, MEASUREMENTS
-
 
 
 @pytest.fixture(scope="module")

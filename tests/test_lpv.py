@@ -9,8 +9,8 @@ import pytest
 from controllers import lpv
 from controllers.artifact import cached_design
 from controllers.lpv_model import box_coordinates, box_vertices
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
+from plant.scenarios import SCENARIO_DIR
 
 SCHED = (0,)
 

@@ -10,11 +10,10 @@ from controllers import lqr
 from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
-from plant.scenarios import SCENARIO_DIR
 from plant.params import load_params
 from plant.scenario import load_scenario
+from plant.scenarios import SCENARIO_DIR
 from plant.signals import COMMANDS, MEASUREMENTS
-
 
 
 @pytest.fixture(scope="module")

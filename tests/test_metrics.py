@@ -11,13 +11,15 @@ from scipy import signal
 
 from cosim.master.results import read_csv
 from cosim.study.metrics import (
-    AXIS_FACTORS,
     compute_metrics,
     constraint_violations,
     improvement_percent,
     improvements,
-    iso2631_weighting,
     required_columns,
+)
+from plant.iso2631 import (
+    AXIS_FACTORS,
+    iso2631_weighting,
     rms,
     weighted_rms,
     weighted_signal,

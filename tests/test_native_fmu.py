@@ -24,20 +24,21 @@ import numpy as np
 import pytest
 from fmpy.validation import validate_fmu
 
-from plant.scenarios import builtin_scenarios
-from cosim.study.car import car_system
+from controllers.catalogue import CONTROLLERS as CATALOGUE
 from cosim.master.errors import SimulationError
 from cosim.master.execution import simulate_system
 from cosim.master.simulator import Simulator
+from cosim.study.car import car_system
 from plant.params import load_params
+from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASUREMENTS
+from tests.support import require_compiler
 
-CC = shutil.which("cc") or shutil.which("gcc")
 HOST_SOURCE = Path(__file__).parent / "fixtures" / "c_host" / "host.c"
 REPO = Path(__file__).resolve().parent.parent
 
-CONTROLLERS = {"passive": "Passive", "lqr-ca": "LqrCa", "hinf-ca": "HinfCa", "lpv-hinf": "LpvHinf",
-               "skyhook": "Skyhook", "groundhook": "Groundhook", "add": "Add", "sh-add": "ShAdd"}
+#: CLI name -> FMU model identifier of every catalogued controller
+CONTROLLERS = {name: entry.model_identifier for name, entry in CATALOGUE.items()}
 #: the cases: controller and its FMU parameters (the two-state Skyhook through the on_off parameter)
 CASES = {name: (name, {}) for name in CONTROLLERS} | {"skyhook-on-off": ("skyhook", {"on_off": True})}
 #: recorded closed-loop sequences: scenario and how much of it (s)
@@ -63,18 +64,6 @@ def relative_error(result: np.ndarray, reference: np.ndarray) -> float:
 
 
 # ---- fixtures ---------------------------------------------------------------------------------------
-@pytest.fixture(scope="module")
-def native_fmus(tmp_path_factory) -> Path:
-    """Every native controller FMU (with cross-check files), built once per module."""
-    if CC is None:
-        pytest.skip("no C compiler on this machine")
-    from fmus.native import build_native_all
-
-    out = tmp_path_factory.mktemp("native")
-    build_native_all(out)
-    return out
-
-
 def _car(fmu_dir: Path, controller: str, scenario: str, parameters: dict, native: Path | None):
     text = Path(builtin_scenarios()[scenario]).read_text()
     system = car_system(fmu_dir, controller, scenario_text=text, parameters={"controller": dict(parameters)})
@@ -199,7 +188,8 @@ def test_native_binaries_do_not_link_or_call_python(native_fmus, tmp_path):
         exported = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True,
                                   check=True).stdout
         # only the FMI 2.0 API is exported (the law's symbols are hidden)
-        assert {line.split()[-1] for line in exported.splitlines() if " T " in line} >= {"fmi2DoStep", "fmi2Instantiate"}
+        exported_names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
+        assert exported_names >= {"fmi2DoStep", "fmi2Instantiate"}
         assert all(line.split()[-1].startswith("fmi2") for line in exported.splitlines() if " T " in line)
 
 
@@ -252,11 +242,10 @@ def test_limit_parameters_stay_settable_and_agree(recorded_inputs, built_fmus, n
 # ---- the C host: no Python in the process -------------------------------------------------------------
 @pytest.fixture(scope="module")
 def c_host(tmp_path_factory) -> Path:
-    if CC is None:
-        pytest.skip("no C compiler on this machine")
+    cc = require_compiler()
     exe = tmp_path_factory.mktemp("c_host") / "host"
     headers = Path(fmpy.__file__).parent / "c-code"
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{headers}", str(HOST_SOURCE),
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", f"-I{headers}", str(HOST_SOURCE),
                     "-ldl", "-o", str(exe)], check=True)
     ldd = subprocess.run(["ldd", str(exe)], capture_output=True, text=True, check=True).stdout
     assert "python" not in ldd.lower()
@@ -409,8 +398,8 @@ def test_the_build_is_deterministic_and_rebuilds_from_sources(native_fmus, tmp_p
     build = fmpy.model_description.read_build_description(str(again))
     sources = [str(work / "sources" / f) for f in build[0].sourceFileSets[0].sourceFiles]
     rebuilt = tmp_path / "rebuilt.so"
-    subprocess.run([CC, "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
-                    f"-I{work / 'sources'}", *sources, "-o", str(rebuilt)], check=True)
+    subprocess.run([require_compiler(), "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra",
+                    "-Werror", f"-I{work / 'sources'}", *sources, "-o", str(rebuilt)], check=True)
     shutil.copy(rebuilt, so)
     shutil.make_archive(str(tmp_path / "Rebuilt"), "zip", work)
     rebuilt_fmu = tmp_path / "Rebuilt.fmu"

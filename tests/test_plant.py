@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from plant.linear_model import (
+    deflection_rate_matrix,
     full_car_model,
     passive_car_model,
     semi_active_input_matrix,
-    deflection_rate_matrix,
 )
 from plant.params import ParameterError, load_params, parameter_names
 from plant.signals import VEHICLE_INPUTS, VEHICLE_OUTPUTS

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import re
 from pathlib import Path
 
@@ -10,13 +11,14 @@ import numpy as np
 import pytest
 
 from cosim.study import report
-from cosim.study.report.common import decimate
 from cosim.study import thesis_reference as ref
 from cosim.study.report import RunRecord
+from cosim.study.report.common import decimate
 from plant import signals as S
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
-THESIS_TEXT = Path("/work/shared/seed/000_32c7c325081eb378.txt")
+# the thesis text sits beside the checkout (../shared/seed/), in CI as on a developer's machine
+THESIS_TEXT = Path(__file__).resolve().parents[2] / "shared" / "seed" / "000_32c7c325081eb378.txt"
 
 
 def make_result(columns: list[str], *, n: int = 2001, dt: float = 0.005, gain: float = 1.0) -> np.ndarray:
@@ -248,8 +250,11 @@ def test_thesis_reference_spot_checks() -> None:
     assert list(ref.SCENARIO_NAMES) == ["turn-180", "ramp", "two-bumps", "sine-dwell"]
 
 
-@pytest.mark.skipif(not THESIS_TEXT.is_file(), reason="thesis text not available")
 def test_thesis_reference_numbers_appear_in_thesis_text() -> None:
+    if not THESIS_TEXT.is_file():
+        if os.environ.get("CI"):
+            pytest.fail(f"the thesis text is missing in CI: {THESIS_TEXT}")
+        pytest.skip(f"thesis text not available at {THESIS_TEXT}")
     text = THESIS_TEXT.read_text(encoding="utf-8")
     for t in ref.TABLES:
         caption_start = t.title.split(" for ")[0]

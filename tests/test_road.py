@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from plant.scenarios import resolve_scenario
 from plant.road import RoadGenerator, RoadProfile, raw_profile
 from plant.scenario import Road, RoadFeature, Scenario
+from plant.scenarios import resolve_scenario
 from plant.signals import ROAD_V, ROAD_Z
 
 WHEELBASE = 2.98

@@ -2,17 +2,28 @@
 from __future__ import annotations
 
 import dataclasses
-
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from plant.scenarios import builtin_scenarios, resolve_scenario
 from plant.manoeuvre import STANDARD_GRAVITY, Manoeuvre, SingleTrack, fmvss126_yaw_ratios, sine_dwell_steer
-from plant.scenario import (ISO8608_GD_N0, ConstantLongitudinal, NoLateral, NoLongitudinal, RandomRoad, RoadFeature,
-                            Scenario, ScenarioError, SineDwell, Turn, load_scenario, parse_scenario)
+from plant.scenario import (
+    ISO8608_GD_N0,
+    ConstantLongitudinal,
+    NoLateral,
+    NoLongitudinal,
+    RandomRoad,
+    RoadFeature,
+    Scenario,
+    ScenarioError,
+    SineDwell,
+    Turn,
+    load_scenario,
+    parse_scenario,
+)
+from plant.scenarios import builtin_scenarios, resolve_scenario
 from plant.signals import MANOEUVRE
 
 SUV = SingleTrack.example_suv()

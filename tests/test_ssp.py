@@ -9,13 +9,13 @@ from fmpy.ssp.ssd import read_ssd, validate_tree
 from fmpy.util import read_csv
 from lxml import etree
 
-from plant.scenarios import scenario_path
 from cosim.cli import main
-from cosim.study.car import car_system
 from cosim.master.errors import ConfigurationError
 from cosim.master.execution import simulate_system
 from cosim.master.ssp import STEP_ANNOTATION, load_ssp
 from cosim.master.system import Component, System, connect
+from cosim.study.car import car_system
+from plant.scenarios import scenario_path
 
 
 def _cosim(capsys, *args):
@@ -56,7 +56,8 @@ def test_export_validates_and_reads_back_with_fmpy(exported):
     road_params = {p.name: p for b in comps["road"].parameterBindings for s in b.parameterValues for p in s.parameters}
     assert road_params["scenario"].type == "String"
     assert road_params["scenario"].value == scenario_path("ramp").read_text()
-    assert len(ssd.system.connections) == 39  # road->vehicle 12, vehicle->controller 20, controller->vehicle 6, vehicle->road 1
+    # road->vehicle 12, vehicle->controller 20, controller->vehicle 6, vehicle->road 1
+    assert len(ssd.system.connections) == 39
     ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
           "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
     exp = root.find("ssd:DefaultExperiment", ns)
@@ -130,7 +131,8 @@ def _ssd(system_extra="", elements_extra="", connection_extra="", gain_binding_e
     </ssd:Elements>
     <ssd:Connections>
       <ssd:Connection startElement="src" startConnector="y_ramp" endElement="gain" endConnector="u"/>
-      <ssd:Connection startElement="gain" startConnector="y" endElement="lag" endConnector="u">{connection_extra}</ssd:Connection>
+      <ssd:Connection startElement="gain" startConnector="y" endElement="lag" endConnector="u"
+        >{connection_extra}</ssd:Connection>
     </ssd:Connections>
     {system_extra}
   </ssd:System>
@@ -176,7 +178,8 @@ def test_third_party_archive_runs_with_its_bindings(cosim_test_fmus, tmp_path, c
     (dict(elements_extra='<ssd:System name="sub"/>'), ["ssd:System 'sub'", "nested system"]),
     (dict(system_extra='<ssd:SignalDictionaries><ssd:SignalDictionary name="bus" source="bus.ssb"/>'
                        '</ssd:SignalDictionaries>'), ["ssd:SignalDictionaries", "signal dictionaries"]),
-    (dict(gain_binding_extra='<ssd:ParameterMapping source="map.ssm"/>'), ["ssd:ParameterMapping", "parameter mapping"]),
+    (dict(gain_binding_extra='<ssd:ParameterMapping source="map.ssm"/>'),
+     ["ssd:ParameterMapping", "parameter mapping"]),
     (dict(connection_extra='<ssc:LinearTransformation factor="2"/>'), ["ssc:LinearTransformation", "transformation"]),
     (dict(gain_unit="m", lag_unit="mm",
           units='<ssd:Units><ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit>'

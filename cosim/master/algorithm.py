@@ -369,8 +369,3 @@ class FixedStepAlgorithm:
     def fmu_times(self) -> dict[str, float]:
         """Seconds spent inside FMU calls during stepping, per component."""
         return {st.name: st.fmu_time for st in self._stages}
-
-    @property
-    def stage_order(self) -> list[str]:
-        """Component names in the order the algorithm handles them (after :meth:`setup`)."""
-        return [st.name for st in self._stages]

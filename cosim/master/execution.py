@@ -24,7 +24,13 @@ import numpy as np
 from fmpy import extract
 
 from .algorithm import FixedStepAlgorithm
-from .errors import ConfigurationError, CosimError, SimulationError, format_time, one_line
+from .errors import (
+    ConfigurationError,
+    CosimError,
+    SimulationError,
+    format_time,
+    one_line,
+)
 from .observers import Observer, TimeSeriesObserver
 from .simulator import Simulator, forget_python_path
 from .system import System

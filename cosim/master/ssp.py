@@ -28,6 +28,7 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path, PurePosixPath
+
 from lxml import etree
 
 from .errors import ConfigurationError, one_line
@@ -74,7 +75,8 @@ def _validate(root, schema_file: str, what: str) -> None:
     schema = etree.XMLSchema(file=str(_schema_dir() / schema_file))
     if not schema.validate(root):
         e = schema.error_log[0]
-        raise ConfigurationError(f"{what} does not validate against the SSP 1.0 schema: line {e.line}: {one_line(e.message)}")
+        raise ConfigurationError(
+            f"{what} does not validate against the SSP 1.0 schema: line {e.line}: {one_line(e.message)}")
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -361,7 +363,8 @@ def _read_system(root, sys_el, zf, names, unpack_dir):
                 try:
                     step = float(m.get("stepSize"))
                 except (TypeError, ValueError):
-                    raise ConfigurationError(f"{_SSD_FILE}: {_where(ann)}: bad stepSize {m.get('stepSize')!r}") from None
+                    raise ConfigurationError(
+                        f"{_SSD_FILE}: {_where(ann)}: bad stepSize {m.get('stepSize')!r}") from None
 
     if unpack_dir is None:
         unpack_dir = Path(tempfile.mkdtemp(prefix="cosim_ssp_"))
@@ -446,7 +449,8 @@ def _check_connectors(system: System, sys_el, connectors: dict[str, dict]) -> No
             kind, ctype, _ = connectors[cname][con.get("name")]
             v = variables.get(con.get("name"))
             if v is None:
-                raise ConfigurationError(f"{_SSD_FILE}: {_where(con)} of component '{cname}': the FMU has no such variable")
+                raise ConfigurationError(
+                    f"{_SSD_FILE}: {_where(con)} of component '{cname}': the FMU has no such variable")
             if ctype is not None and ctype != v.type and not (ctype == "Enumeration" and v.type == "Integer"):
                 raise ConfigurationError(f"{_SSD_FILE}: {_where(con)} of component '{cname}': type {ctype}, "
                                          f"the FMU variable is {v.type}")

@@ -21,7 +21,12 @@ from pathlib import Path
 from typing import Union
 
 from .errors import ConfigurationError
-from .simulator import VariableInfo, coerce_value, load_model_description, read_variables
+from .model_description import (
+    VariableInfo,
+    coerce_value,
+    load_model_description,
+    read_variables,
+)
 
 __all__ = ["Component", "Connection", "System", "connect", "ParameterValue"]
 
@@ -94,8 +99,9 @@ def connect(source: str, target: str) -> Connection:
 
     Examples
     --------
-    >>> connect("road.road_z_fl", "vehicle.road_z_fl")
-    Connection(source_component='road', source_variable='road_z_fl', target_component='vehicle', target_variable='road_z_fl')
+    >>> connect("road.road_z_fl", "vehicle.road_z_fl")  # doctest: +NORMALIZE_WHITESPACE
+    Connection(source_component='road', source_variable='road_z_fl',
+               target_component='vehicle', target_variable='road_z_fl')
     """
     return Connection(*_split(source), *_split(target))
 

@@ -8,13 +8,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from controllers.catalogue import CONTROLLERS, controller as catalogue_entry
-from plant.scenario import parse_scenario
-from plant.signals import (COMMANDS, MANOEUVRE, MEASURED_ACCELERATIONS, MEASUREMENTS, ROAD_INPUTS, ROAD_V, ROAD_Z,
-                           STATE_NAMES)
-
+from controllers.catalogue import CONTROLLERS
+from controllers.catalogue import controller as catalogue_entry
 from cosim.master.system import Component, Connection, System
-
+from plant.scenario import parse_scenario
+from plant.signals import (
+    COMMANDS,
+    MANOEUVRE,
+    MEASURED_ACCELERATIONS,
+    MEASUREMENTS,
+    ROAD_INPUTS,
+    ROAD_V,
+    ROAD_Z,
+    STATE_NAMES,
+)
 
 VEHICLE_FMU = "Vehicle"
 ROAD_FMU = "Road"

@@ -13,10 +13,9 @@ from typing import Callable
 
 import numpy as np
 
-from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
-
 from cosim.master.execution import simulate_system
 from cosim.master.results import write_csv, write_json
+from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
 
 from . import metrics as metrics_mod
 from .record import RunRecord

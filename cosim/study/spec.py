@@ -13,13 +13,12 @@ from types import MappingProxyType
 from typing import Mapping
 
 from controllers.catalogue import CONTROLLERS, SAMPLE_TIME_S, ControllerEntry
-from plant.params import VehicleParams, load_params, parameter_names
-from plant.scenario import Scenario, parse_scenario
-from plant.scenarios import scenario_path
-
 from cosim.master.algorithm import METHODS
 from cosim.master.errors import ConfigurationError
 from cosim.master.system import System
+from plant.params import VehicleParams, load_params, parameter_names
+from plant.scenario import Scenario, parse_scenario
+from plant.scenarios import scenario_path
 
 from .car import CarFmus, car_system
 
@@ -169,7 +168,8 @@ def route_parameters(params: Mapping[str, str], system: System) -> dict[str, dic
     routed: dict[str, dict[str, object]] = {c: {} for c in variables}
     for key, raw in params.items():
         comp, _, name = key.rpartition(".")
-        targets = [comp] if comp else [c for c, v in variables.items() if name in v and v[name].causality == "parameter"]
+        targets = [comp] if comp else [c for c, v in variables.items()
+                                       if name in v and v[name].causality == "parameter"]
         if comp and (comp not in variables or name not in variables[comp]
                      or variables[comp][name].causality != "parameter"):
             raise ConfigurationError(f"--param {key}: '{comp}' has no parameter '{name}'")

@@ -29,7 +29,6 @@ from plant.params import VehicleParams
 from plant.signals import COMMANDS, MEASUREMENTS
 
 
-
 @dataclass(frozen=True)
 class GeneratedLaw:
     """The generated C of one controller.
@@ -309,7 +308,8 @@ def _hinf(artifact, params: VehicleParams) -> tuple[list[str], str]:
     if aw:
         reset += ["    for (i = 0; i < NAW; i++) s->xaw[i] = 0.0;",
                   "    s->f_lin[0] = s->f_lin[1] = 0.0;", "    s->f_act[0] = s->f_act[1] = 0.0;"]
-    body = "void law_reset(LawState *s, const LawLimits *lim) {\n    int i;\n    (void)lim;\n" + "\n".join(reset) + "\n}\n"
+    body = ("void law_reset(LawState *s, const LawLimits *lim) {\n    int i;\n    (void)lim;\n"
+            + "\n".join(reset) + "\n}\n")
     if aw:
         body += r"""
 /* Stage 1 (anti-windup, model recovery): the controller reads y - Caw x_aw. */

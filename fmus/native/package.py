@@ -25,10 +25,9 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
 import fmpy
 
+from controllers.catalogue import CONTROLLERS, SAMPLE_TIME_S
 from plant.params import VehicleParams, load_params, parameter_units
 from plant.signals import COMMANDS, MEASUREMENTS, SIGNAL_UNITS
-
-from controllers.catalogue import CONTROLLERS, SAMPLE_TIME_S
 
 from .codegen import GeneratedLaw, controllers, generate_law
 

@@ -1,8 +1,8 @@
 """The scenario catalogue: the built-in test cases of thesis chapter 6 and user scenario files.
 
-The built-ins are the TOML files of this folder (``plant/scenarios/``): the thesis's ``turn-180``, ``ramp``, ``two-bumps`` and
-``sine-dwell`` (Tables 6.1, 6.5, 6.9 and section 6.5) and the ISO 8608 random roads ``iso8608-<class>-<km/h>``;
-a scenario is named by its file stem.
+The built-ins are the TOML files of this folder (``plant/scenarios/``): the thesis's ``turn-180``, ``ramp``,
+``two-bumps`` and ``sine-dwell`` (Tables 6.1, 6.5, 6.9 and section 6.5), the steered ``turn-180-steer`` and the
+ISO 8608 random roads ``iso8608-<class>-<km/h>``; a scenario is named by its file stem.
 """
 from __future__ import annotations
 
