@@ -343,6 +343,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
                                 step_size_s=float(t[1] - t[0]) if len(t) > 1 else math.nan,
                                 stop_time_s=float(t[-1]), c_min=p.damper_c_min, c_max=p.damper_c_max,
                                 arb_force_limit=p.arb_force_max if args.active_arb else math.inf,
+                                arb_rate_limit=p.arb_force_rate_max if args.active_arb else math.inf,
                                 wall_time_s=math.nan, partial=False, lateral=lateral)
     except ValueError as exc:
         raise UsageError(f"{path}: {exc}") from None
@@ -473,7 +474,8 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("file", help="result.csv")
     p.add_argument("--scenario", default="unknown")
     p.add_argument("--controller", default="unknown")
-    p.add_argument("--active-arb", action="store_true", help="check ARB forces against the actuator limit")
+    p.add_argument("--active-arb", action="store_true",
+                   help="check ARB commands and forces against the actuator limits (force and rate)")
     p.set_defaults(func=cmd_metrics)
 
     p = sub.add_parser("synthesize",

@@ -79,17 +79,6 @@ def test_flat_road_run_stays_at_static_equilibrium(built_fmus, tmp_path):
         assert np.max(np.abs(res[name])) < 1e-12, name
 
 
-@pytest.mark.parametrize("scenario", ["ramp", "two-bumps"])
-def test_semi_active_constraint_holds_in_the_recorded_run(built_fmus, scenario):
-    p = load_params()
-    res = _cosim(built_fmus, 1e-3, scenario=scenario, stop=3.0)
-    for c in ("fl", "fr", "rl", "rr"):
-        assert np.all(res[f"damper_c_{c}"] >= p.damper_c_min) and np.all(res[f"damper_c_{c}"] <= p.damper_c_max)
-        assert np.all(res[f"damper_f_{c}"] * res[f"defl_rate_{c}"] >= 0.0)
-        assert np.all(res[f"tire_f_{c}"] >= 0.0)
-    assert np.max(np.abs(res["roll"])) > 1e-3  # one-sided excitation rolls the car
-
-
 def test_jacobi_and_gauss_seidel_agree_to_first_order(built_fmus):
     gs = _cosim(built_fmus, 1e-3, stop=2.0)
     ja = _cosim(built_fmus, 1e-3, stop=2.0, algorithm="jacobi")
@@ -99,14 +88,15 @@ def test_jacobi_and_gauss_seidel_agree_to_first_order(built_fmus):
 
 
 def _controllers():
-    from cosim.study.car import CONTROLLERS
+    from controllers.catalogue import CONTROLLERS
 
     return [n for n in CONTROLLERS if n != "passive"]
 
 
 @pytest.mark.parametrize("controller", _controllers())
 def test_every_controller_fmu_keeps_the_limits_and_reduces_roll_through_the_master(built_fmus, controller):
-    """Each controller FMU on the vehicle FMU through the master: constraint (5.1), limits, and less roll."""
+    """Each controller FMU on the vehicle FMU through the master: its commands inside the actuator limits and
+    rates, what the vehicle delivers inside (5.1), and less roll than the passive car."""
     from cosim.study.metrics import compute_metrics
 
     p = load_params()
@@ -118,10 +108,10 @@ def test_every_controller_fmu_keeps_the_limits_and_reduces_roll_through_the_mast
         assert not run.partial, run.error
         runs[name] = compute_metrics(run.samples, scenario="two-bumps", controller=name, step_size_s=1e-3,
                                      stop_time_s=4.0, c_min=p.damper_c_min, c_max=p.damper_c_max,
-                                     arb_force_limit=p.arb_force_max, wall_time_s=1.0, partial=False)
-        res = run.samples
-        assert np.all(res["damper_f_fl"] * res["defl_rate_fl"] >= 0.0)
-    assert runs[controller]["constraint"]["violations"] == 0
+                                     arb_force_limit=p.arb_force_max, arb_rate_limit=p.arb_force_rate_max,
+                                     wall_time_s=1.0, partial=False)
+    assert runs[controller]["constraint"]["violations"] == 0  # the controller's commands
+    assert runs[controller]["constraint"]["delivered_violations"] == 0
     assert runs[controller]["rms"]["roll_deg"] < runs["passive"]["rms"]["roll_deg"]
     assert runs[controller]["rms"]["roll_rate_deg_s"] < runs["passive"]["rms"]["roll_rate_deg_s"]
 

@@ -121,10 +121,11 @@ def test_short_nonlinear_two_bumps_run(artifact, params):
     def metrics(result):
         return compute_metrics(result, scenario="two-bumps", controller="x", step_size_s=1e-3, stop_time_s=3.0,
                                c_min=params.damper_c_min, c_max=params.damper_c_max,
-                               arb_force_limit=params.arb_force_max, wall_time_s=1.0, partial=False)
+                               arb_force_limit=params.arb_force_max, arb_rate_limit=params.arb_force_rate_max,
+                               wall_time_s=1.0, partial=False)
 
     ours = metrics(simulate_closed_loop(hinf.HinfCaController(artifact, params), sc, params, active_arb=True,
                                         stop_time=3.0))
     passive = metrics(simulate_closed_loop(PassiveController(params), sc, params, active_arb=False, stop_time=3.0))
-    assert ours["constraint"]["violations"] == 0
+    assert ours["constraint"]["violations"] == 0  # the commands, not what the vehicle clipped them to
     assert ours["rms"]["roll_deg"] < passive["rms"]["roll_deg"]

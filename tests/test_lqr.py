@@ -10,6 +10,7 @@ from controllers import lqr
 from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
+from cosim.study.metrics import command_violations
 from plant.params import load_params
 from plant.scenario import load_scenario
 from plant.scenarios import SCENARIO_DIR
@@ -92,17 +93,14 @@ def test_robust_stability_grid(artifact):
 def test_nonlinear_two_bumps_improves_roll(params, artifact):
     """2.5 s of two-bumps (the left bump) on the nonlinear vehicle with actuator dynamics.
 
-    Zero constraint violations and lower roll and roll-rate RMS than the passive car.
+    Commands inside the actuator limits and rates, and lower roll and roll-rate RMS than the passive car.
     """
     scen = load_scenario(SCENARIO_DIR / "two-bumps.toml")
     res = simulate_closed_loop(lqr.LqrCaController(artifact, params), scen, params, stop_time=2.5)
     ref = simulate_closed_loop(PassiveController(params), scen, params, active_arb=False, stop_time=2.5)
-    assert np.all(res["damper_c_fl"] >= params.damper_c_min - 1e-9)
-    assert np.all(res["damper_c_fl"] <= params.damper_c_max + 1e-9)
-    for name in ("damper_f_fl", "damper_f_fr", "damper_f_rl", "damper_f_rr"):
-        v = res["defl_rate" + name[-3:]]
-        assert np.all(res[name] * v >= -1e-9)  # semi-active: dissipative
-    assert np.all(np.abs(res["arb_f_front"]) <= params.arb_force_max + 1e-9)
+    constraint = command_violations(res, params.damper_c_min, params.damper_c_max, params.arb_force_max,
+                                    params.arb_force_rate_max)
+    assert constraint["violations"] == 0, constraint  # the LQR's commands, not what the vehicle clipped them to
 
     def rms(x):
         return float(np.sqrt(np.mean(x ** 2)))

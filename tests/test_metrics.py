@@ -11,8 +11,10 @@ from scipy import signal
 
 from cosim.master.results import read_csv
 from cosim.study.metrics import (
+    command_violations,
     compute_metrics,
-    constraint_violations,
+    delivered_violations,
+    force_shortfall,
     improvement_percent,
     improvements,
     required_columns,
@@ -26,7 +28,7 @@ from plant.iso2631 import (
     weighting_magnitude,
     weighting_sos,
 )
-from plant.signals import VEHICLE_OUTPUTS, per_corner
+from plant.signals import COMMANDS, CORNERS, VEHICLE_OUTPUTS, per_corner
 
 FS = 1000.0
 
@@ -195,7 +197,7 @@ C_MIN, C_MAX, ARB_LIMIT = 500.0, 5000.0, 3000.0
 
 def _result(n: int = 2001, fs: float = FS) -> np.ndarray:
     """A clean run: damper forces dissipative, coefficients in range, ARB forces in limit."""
-    out = np.zeros(n, dtype=[("time", float)] + [(name, float) for name in VEHICLE_OUTPUTS])
+    out = np.zeros(n, dtype=[("time", float)] + [(name, float) for name in VEHICLE_OUTPUTS + COMMANDS])
     t = np.arange(n) / fs
     out["time"] = t
     out["roll"] = 0.01 * np.sin(2 * math.pi * 1.0 * t)
@@ -211,6 +213,9 @@ def _result(n: int = 2001, fs: float = FS) -> np.ndarray:
         out[f] = out[c] * out[v]
     out["arb_f_front"] = 0.9 * ARB_LIMIT * np.sin(2 * math.pi * 0.5 * t)
     out["arb_f_rear"] = -0.5 * ARB_LIMIT * np.sin(2 * math.pi * 0.5 * t)
+    for c in CORNERS:  # commands that the actuators deliver exactly
+        out[f"c_cmd_{c}"] = out[f"damper_c_{c}"]
+    out["arb_cmd_front"], out["arb_cmd_rear"] = out["arb_f_front"], out["arb_f_rear"]
     return out
 
 
@@ -223,8 +228,8 @@ def test_clean_run_has_no_violations():
     r["damper_f_fr"][6] = 0.0
     r["defl_rate_rl"][7] = 1e-3          # tiny round-off of the wrong sign is tolerated
     r["damper_f_rl"][7] = -1e-15
-    out = constraint_violations(r, C_MIN, C_MAX, ARB_LIMIT)
-    assert out["violations"] == 0
+    out = delivered_violations(r, C_MIN, C_MAX, ARB_LIMIT)
+    assert out["delivered_violations"] == 0
     assert out["c_range_violations"] == out["active_force_violations"] == out["arb_limit_violations"] == 0
     assert out["damper_c_min"] == pytest.approx(C_MIN)
     assert out["damper_c_max"] == pytest.approx(C_MAX)
@@ -239,13 +244,54 @@ def test_each_kind_of_violation_is_counted_per_sample():
     r["arb_f_front"][7] = 1.01 * ARB_LIMIT               # ARB force over the limit ...
     r["damper_c_fl"][7] = C_MAX + 100.0                  # ... and a coefficient too, same sample
     r["arb_f_rear"][11] = -1.5 * ARB_LIMIT
-    out = constraint_violations(r, C_MIN, C_MAX, ARB_LIMIT)
+    out = delivered_violations(r, C_MIN, C_MAX, ARB_LIMIT)
     assert out["c_range_violations"] == 3                 # samples 2, 7, 9
     assert out["active_force_violations"] == 1            # sample 5
     assert out["arb_limit_violations"] == 2               # samples 7, 11
-    assert out["violations"] == 5                         # samples 2, 5, 7, 9, 11
+    assert out["delivered_violations"] == 5               # samples 2, 5, 7, 9, 11
     assert out["damper_c_min"] == pytest.approx(C_MIN - 1.0)
     assert out["damper_c_max"] == pytest.approx(C_MAX + 100.0)
+
+
+ARB_RATE = 20e3  # N/s
+
+
+def test_commands_inside_the_limits_and_rates_are_no_violation():
+    r = _result()
+    r["c_cmd_fl"][3], r["c_cmd_rr"][4] = C_MIN, C_MAX  # on the bounds
+    r["arb_cmd_rear"] = -ARB_LIMIT  # held at the limit: no rate
+    out = command_violations(r, C_MIN, C_MAX, ARB_LIMIT, ARB_RATE)
+    assert out == {"violations": 0, "c_command_violations": 0, "arb_command_violations": 0, "arb_rate_violations": 0}
+
+
+def test_each_kind_of_command_violation_is_counted_per_sample():
+    r = _result(n=50)
+    r["c_cmd_fr"][2] = -1e5                               # a negative coefficient (no damper delivers it)
+    r["c_cmd_rl"][9] = math.nan                           # not a number
+    r["arb_cmd_front"][20] = 1.01 * ARB_LIMIT             # force above the limit (and a rate step in and out)
+    r["arb_cmd_rear"][30] = r["arb_cmd_rear"][29] + 25.0  # 25 N in 1 ms: 25 kN/s
+    out = command_violations(r, C_MIN, C_MAX, ARB_LIMIT, ARB_RATE)
+    assert out["c_command_violations"] == 2               # samples 2, 9
+    assert out["arb_command_violations"] == 1             # sample 20
+    # the 1.01 * limit jump makes samples 20 and 21 too fast; the 25 N step samples 30 and 31
+    assert out["arb_rate_violations"] == 4
+    assert out["violations"] == 2 + 1 + 4 - 1             # sample 20 counts once
+    assert command_violations(r, C_MIN, C_MAX, ARB_LIMIT)["arb_rate_violations"] == 0  # no rate limit given
+
+
+def test_force_shortfall_is_the_commanded_minus_the_delivered_force():
+    r = _result()
+    assert force_shortfall(r, active_arb=True)["arb_rms_n"] == 0.0
+    assert force_shortfall(r, active_arb=True)["damper_peak_n"] < 1e-9  # commands delivered exactly
+    r["c_cmd_fl"] = r["damper_c_fl"] + 100.0             # asks 100 N s/m more than delivered at every sample
+    r["arb_cmd_front"] = 2.0 * r["arb_f_front"]           # asks twice the delivered ARB force
+    out = force_shortfall(r, active_arb=True)
+    gap = 100.0 * r["defl_rate_fl"]
+    assert out["damper_rms_n"] == pytest.approx(np.sqrt(np.mean(gap ** 2)) / 2.0, rel=1e-12)  # 1 of 4 corners
+    assert out["damper_peak_n"] == pytest.approx(np.max(np.abs(gap)), rel=1e-12)
+    assert out["arb_peak_n"] == pytest.approx(np.max(np.abs(r["arb_f_front"])), rel=1e-12)
+    assert 0 < out["arb_relative"] < 1
+    assert math.isnan(force_shortfall(r, active_arb=False)["arb_rms_n"])  # passive torsion bars
 
 
 _EXPECTED_SHAPE = {
@@ -338,8 +384,8 @@ def test_read_csv_names_missing_column(tmp_path):
 def test_required_columns_are_recorded_signals():
     cols = required_columns()
     assert cols[0] == "time"
-    assert set(cols[1:]) <= set(VEHICLE_OUTPUTS)
-    assert {"heave_acc", "roll_acc", "pitch_acc", "damper_c_fl", "arb_f_rear"} <= set(cols)
+    assert set(cols[1:]) <= set(VEHICLE_OUTPUTS + COMMANDS)  # recorded vehicle outputs and controller commands
+    assert {"heave_acc", "roll_acc", "pitch_acc", "damper_c_fl", "arb_f_rear", "c_cmd_fl", "arb_cmd_rear"} <= set(cols)
 
 
 def test_improvement_is_undefined_against_a_numerically_zero_passive_value():
@@ -349,3 +395,37 @@ def test_improvement_is_undefined_against_a_numerically_zero_passive_value():
     assert math.isnan(improvement_percent(1.25e-16, 1.6e-11))
     assert math.isnan(improvement_percent(float("nan"), 1.0))
     assert improvement_percent(2.0, 0.5) == 75.0
+
+
+class _HostileController:
+    """Commands no actuator can deliver: negative and huge coefficients, +-10 MN of ARB force, switched every 50 ms."""
+
+    sample_time = 1e-3
+
+    def reset(self) -> None:
+        self.k = 0
+
+    def step(self, measurements):
+        self.k += 1
+        s = 1.0 if (self.k // 50) % 2 else -1.0
+        return [-1e5, 1e6, -1e5 * s, 1e5 * s, 1e7 * s, -1e7 * s]
+
+
+def test_the_constraint_metric_counts_what_a_controller_commands_not_what_the_vehicle_delivers():
+    """A controller commanding c = -1e5 N s/m and +-1e7 N of ARB force breaks every limit at every sample; the
+    vehicle (which clips c and computes F = c zdef' itself) still delivers only admissible values (5.1)."""
+    from controllers.closed_loop import simulate_closed_loop
+    from plant.params import load_params
+    from plant.scenarios import resolve_scenario
+
+    p = load_params()
+    res = simulate_closed_loop(_HostileController(), resolve_scenario("two-bumps"), p, active_arb=True,
+                               stop_time=1.0)
+    m = compute_metrics(res, scenario="two-bumps", controller="hostile", step_size_s=1e-3, stop_time_s=1.0,
+                        c_min=p.damper_c_min, c_max=p.damper_c_max, arb_force_limit=p.arb_force_max,
+                        arb_rate_limit=p.arb_force_rate_max, wall_time_s=1.0, partial=False)
+    c = m["constraint"]
+    assert c["violations"] == c["c_command_violations"] == c["arb_command_violations"] == len(res)
+    assert c["arb_rate_violations"] == 20  # the +-1e7 N switches every 50 ms: 20 in 1 s
+    assert c["delivered_violations"] == 0
+    assert c["shortfall"]["arb_peak_n"] > 1e7 - p.arb_force_max

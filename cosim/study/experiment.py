@@ -63,6 +63,7 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
             stop_time_s=spec.stop_time, c_min=p.damper_c_min, c_max=p.damper_c_max,
             # a passive torsion bar is not an actuator: its force has no actuator limit to violate
             arb_force_limit=p.arb_force_max if spec.controller.active_arb else math.inf,
+            arb_rate_limit=p.arb_force_rate_max if spec.controller.active_arb else math.inf,
             wall_time_s=wall, partial=outcome.partial, lateral=spec.source.scenario.lateral)
     else:
         metrics = _empty_metrics(spec, wall)
@@ -80,7 +81,7 @@ def _empty_metrics(spec: RunSpec, wall: float) -> dict:
             "stop_time_s": spec.stop_time,
             "rms": {k: nan for k in ("roll_deg", "roll_rate_deg_s", "pitch_deg", "pitch_rate_deg_s", "heave_acc_m_s2")},
             "iso2631": {k: nan for k in ("vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2")},
-            "constraint": {"damper_c_min": nan, "damper_c_max": nan, "violations": 0},
+            "constraint": {"damper_c_min": nan, "damper_c_max": nan, "violations": 0, "delivered_violations": 0},
             "run": {"wall_time_s": wall, "real_time_factor": 0.0, "partial": True}}
 
 

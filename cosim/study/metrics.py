@@ -10,8 +10,9 @@ From a result table (a numpy structured array with a ``time`` column and the nam
   weightings are the *exact* transfer functions of ISO 2631-1:1997 Annex A, not the low-order
   approximations of thesis eqs. 2.3/2.4 (those are design weights for the H-infinity synthesis,
   not evaluation filters);
-* a check of the actuator constraints: damper coefficient range, the semi-active (dissipative)
-  constraint of thesis eq. 5.1, and the anti-roll-bar force limit;
+* a check of the actuator constraints on the controller's commands (damper coefficient range, anti-roll-bar
+  force limit and rate), the force the vehicle did not deliver of what was commanded, and a physics check of
+  the delivered values (the semi-active, dissipative constraint of thesis eq. 5.1);
 * percent improvements relative to the passive vehicle (thesis Tables 6.3, 6.4, ...).
 
 The ISO 2631-1 frequency weightings themselves are in :mod:`plant.iso2631` (shared with the controller designs).
@@ -27,13 +28,16 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from plant.iso2631 import AXIS_FACTORS, rms, weighted_rms
-from plant.signals import per_corner
+from plant.signals import ARB_COMMANDS, DAMPER_COMMANDS, per_corner
 
 from .handling import handling_metrics
 
 __all__ = [
     "compute_metrics",
-    "constraint_violations",
+    "command_violations",
+    "constraint_metrics",
+    "delivered_violations",
+    "force_shortfall",
     "improvement_percent",
     "improvements",
     "required_columns",
@@ -48,6 +52,8 @@ _DAMPER_C = per_corner("damper_c")
 _DAMPER_F = per_corner("damper_f")
 _DEFL_RATE = per_corner("defl_rate")
 _ARB_F = ["arb_f_front", "arb_f_rear"]
+_C_CMD = DAMPER_COMMANDS
+_ARB_CMD = ARB_COMMANDS
 _RMS_COLUMNS = {  # metrics key -> (column, scale to the key's unit)
     "roll_deg": ("roll", 180.0 / math.pi),
     "roll_rate_deg_s": ("roll_rate", 180.0 / math.pi),
@@ -130,7 +136,7 @@ def _field(result: np.ndarray, name: str) -> np.ndarray:
     return np.asarray(result[name], dtype=float)
 
 
-def constraint_violations(
+def delivered_violations(
     result: np.ndarray,
     c_min: float,
     c_max: float,
@@ -138,9 +144,11 @@ def constraint_violations(
     *,
     rel_tol: float = 1e-9,
 ) -> dict:
-    """Count recorded samples that violate an actuator constraint.
+    """Count recorded samples whose *delivered* actuator values violate a constraint (a physics check).
 
-    A sample (row) counts once if any of the following holds at any corner/axle:
+    The vehicle clips the coefficient and computes F = c zdef' itself, so no controller can make these
+    non-zero; they prove the vehicle model enforces (5.1) and (5.3).  What a controller asks for is
+    :func:`command_violations`.  A sample (row) counts once if any of the following holds at any corner/axle:
 
     * an actual damper coefficient ``damper_c_p`` lies outside ``[c_min, c_max]``
       (thesis eq. 5.3), with a tolerance of ``rel_tol * c_max``;
@@ -164,7 +172,7 @@ def constraint_violations(
     Returns
     -------
     dict
-        ``{"damper_c_min": float, "damper_c_max": float, "violations": int}`` — smallest and
+        ``{"damper_c_min": float, "damper_c_max": float, "delivered_violations": int}`` — smallest and
         largest recorded damper coefficient over all corners and samples, and the number of
         violating samples — plus the per-kind sample counts ``"c_range_violations"``,
         ``"active_force_violations"`` and ``"arb_limit_violations"``.
@@ -183,11 +191,110 @@ def constraint_violations(
     return {
         "damper_c_min": float(np.min(c)) if c.size else float("nan"),
         "damper_c_max": float(np.max(c)) if c.size else float("nan"),
-        "violations": int(np.count_nonzero(bad_c | bad_sign | bad_arb)),
+        "delivered_violations": int(np.count_nonzero(bad_c | bad_sign | bad_arb)),
         "c_range_violations": int(np.count_nonzero(bad_c)),
         "active_force_violations": int(np.count_nonzero(bad_sign)),
         "arb_limit_violations": int(np.count_nonzero(bad_arb)),
     }
+
+
+def command_violations(
+    result: np.ndarray,
+    c_min: float,
+    c_max: float,
+    arb_force_limit: float,
+    arb_rate_limit: float = math.inf,
+    *,
+    rel_tol: float = 1e-9,
+) -> dict:
+    """Count recorded samples where the controller's *commands* leave the actuator limits or rates.
+
+    A sample counts once if any of the following holds:
+
+    * a damping command ``c_cmd_p`` is outside ``[c_min, c_max]`` (thesis 5.3) or not finite;
+    * an ARB force command ``|arb_cmd_a|`` exceeds ``arb_force_limit`` (thesis 2.1: 1.3 kN·m at the lever);
+    * an ARB force command changes faster than ``arb_rate_limit`` between two samples
+      (``|Δ arb_cmd_a / Δt|``; the first sample has no rate).
+
+    Tolerances are ``rel_tol`` relative to each limit.
+
+    Parameters
+    ----------
+    result : numpy structured array
+        Recorded run with ``time``, ``c_cmd_*`` and ``arb_cmd_front``, ``arb_cmd_rear``.
+    c_min, c_max : float
+        Damping coefficient range [N s/m].
+    arb_force_limit : float
+        ARB force limit at the wheel [N]; ``inf`` for passive torsion bars (no ARB actuator).
+    arb_rate_limit : float
+        ARB force rate limit [N/s]; ``inf`` for none.
+    rel_tol : float
+
+    Returns
+    -------
+    dict
+        ``"violations"`` (samples with any violation) and the per-kind counts ``"c_command_violations"``,
+        ``"arb_command_violations"``, ``"arb_rate_violations"``.
+    """
+    c = np.column_stack([_field(result, n) for n in _C_CMD])
+    arb = np.column_stack([_field(result, n) for n in _ARB_CMD])
+    tol = rel_tol * abs(c_max)
+    bad_c = (~np.isfinite(c) | (c < c_min - tol) | (c > c_max + tol)).any(axis=1)
+    bad_arb = (~np.isfinite(arb) | (np.abs(arb) > arb_force_limit * (1.0 + rel_tol))).any(axis=1)
+    bad_rate = np.zeros(len(result), dtype=bool)
+    if len(result) > 1 and math.isfinite(arb_rate_limit):
+        rate = np.abs(np.diff(arb, axis=0)) / np.diff(_field(result, "time"))[:, None]
+        bad_rate[1:] = (rate > arb_rate_limit * (1.0 + rel_tol)).any(axis=1)
+    return {
+        "violations": int(np.count_nonzero(bad_c | bad_arb | bad_rate)),
+        "c_command_violations": int(np.count_nonzero(bad_c)),
+        "arb_command_violations": int(np.count_nonzero(bad_arb)),
+        "arb_rate_violations": int(np.count_nonzero(bad_rate)),
+    }
+
+
+def force_shortfall(result: np.ndarray, active_arb: bool) -> dict:
+    """How much of the commanded actuator force the vehicle did not deliver.
+
+    Damper p: commanded force ``c_cmd_p zdef_p'`` (the force the command asks for at the present deflection
+    velocity) minus the delivered ``damper_f_p`` — non-zero where the command is outside ``[c_min, c_max]``
+    or the 30 Hz damper lag has not caught up.  ARB a: ``arb_cmd_a - arb_f_a`` (saturation, rate limit and
+    5 Hz lag); not defined for passive torsion bars.  Force requests *inside* a controller, before its
+    allocation, are not recorded: this is the shortfall at the vehicle's command inputs.
+
+    Returns
+    -------
+    dict
+        ``damper_rms_n``, ``damper_peak_n`` (over corners and samples), ``damper_relative`` (RMS shortfall over
+        the RMS commanded force), and the same for ``arb_*`` (NaN without active ARBs).
+    """
+    c = np.column_stack([_field(result, n) for n in _C_CMD])
+    v = np.column_stack([_field(result, n) for n in _DEFL_RATE])
+    f = np.column_stack([_field(result, n) for n in _DAMPER_F])
+    out = _shortfall("damper", c * v, f)
+    if active_arb:
+        out.update(_shortfall("arb", np.column_stack([_field(result, n) for n in _ARB_CMD]),
+                              np.column_stack([_field(result, n) for n in _ARB_F])))
+    else:
+        out.update({"arb_rms_n": math.nan, "arb_peak_n": math.nan, "arb_relative": math.nan})
+    return out
+
+
+def _shortfall(kind: str, commanded: np.ndarray, delivered: np.ndarray) -> dict:
+    gap = commanded - delivered
+    scale = rms(commanded)
+    return {f"{kind}_rms_n": rms(gap), f"{kind}_peak_n": float(np.max(np.abs(gap))) if gap.size else math.nan,
+            f"{kind}_relative": rms(gap) / scale if scale > 0 else math.nan}
+
+
+def constraint_metrics(result: np.ndarray, c_min: float, c_max: float, arb_force_limit: float,
+                       arb_rate_limit: float = math.inf) -> dict:
+    """The ``constraint`` block of metrics.json: command violations (the headline ``violations``), the
+    delivered-value physics check, and the force shortfall (see the three functions above)."""
+    out = delivered_violations(result, c_min, c_max, arb_force_limit)
+    out.update(command_violations(result, c_min, c_max, arb_force_limit, arb_rate_limit))
+    out["shortfall"] = force_shortfall(result, active_arb=math.isfinite(arb_force_limit))
+    return out
 
 
 # --------------------------------------------------------------------------------------------
@@ -204,7 +311,7 @@ def required_columns() -> list[str]:
     cols = ["time"]
     cols += [col for col, _ in _RMS_COLUMNS.values()]
     cols += [col for col, _, _ in _ISO_COLUMNS.values()]
-    cols += _DAMPER_C + _DAMPER_F + _DEFL_RATE + _ARB_F
+    cols += _DAMPER_C + _DAMPER_F + _DEFL_RATE + _ARB_F + _C_CMD + _ARB_CMD
     return list(dict.fromkeys(cols))
 
 
@@ -262,6 +369,7 @@ def compute_metrics(
     wall_time_s: float,
     partial: bool,
     lateral=None,
+    arb_rate_limit: float = math.inf,
 ) -> dict:
     """All metrics of one run, in the json-serialisable shape written to ``metrics.json``.
 
@@ -276,7 +384,7 @@ def compute_metrics(
     c_min, c_max : float
         Damping coefficient range, N*s/m (for :func:`constraint_violations`).
     arb_force_limit : float
-        Anti-roll-bar force limit, N.
+        Anti-roll-bar force limit, N; ``inf`` for passive torsion bars.
     wall_time_s : float
         Wall-clock duration of the run, s.
     partial : bool
@@ -284,6 +392,8 @@ def compute_metrics(
     lateral : plant.scenario lateral manoeuvre, optional
         A steering-driven manoeuvre adds the ``"handling"`` block (:func:`cosim.study.handling.handling_metrics`:
         FMVSS 126 criteria of a sine with dwell, peak a_y / yaw rate / side slip, smallest tyre load).
+    arb_rate_limit : float
+        Anti-roll-bar force rate limit, N/s, for the command check; ``inf`` for none.
 
     Returns
     -------
@@ -292,7 +402,8 @@ def compute_metrics(
         "rms": {"roll_deg", "roll_rate_deg_s", "pitch_deg", "pitch_rate_deg_s", "heave_acc_m_s2"},
         "iso2631": {"vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2"},
         "iso2631_factored": same keys with thesis Table 2.1 factors k = 1.0 / 0.63 / 0.40,
-        "constraint": {"damper_c_min", "damper_c_max", "violations", ...},
+        "constraint": {"violations", "c_command_violations", "arb_command_violations", "arb_rate_violations",
+        "delivered_violations", "damper_c_min", "damper_c_max", ..., "shortfall": {...}}`` (:func:`constraint_metrics`),
         "run": {"wall_time_s", "real_time_factor", "partial", "simulated_time_s",
         "samples", "sample_rate_hz"}}``.
         RMS values are over the recorded samples (angles in degrees); ISO values are the
@@ -322,7 +433,7 @@ def compute_metrics(
         "rms": {k: float(v) for k, v in rms_values.items()},
         "iso2631": {k: float(v) for k, v in iso.items()},
         "iso2631_factored": {k: float(v) for k, v in iso_factored.items()},
-        "constraint": constraint_violations(result, c_min, c_max, arb_force_limit),
+        "constraint": constraint_metrics(result, c_min, c_max, arb_force_limit, arb_rate_limit),
         "run": {
             "wall_time_s": wall,
             "real_time_factor": simulated / wall if wall > 0 else float("nan"),

@@ -66,11 +66,23 @@ def write_run_report(run: RunRecord, out_dir: str | os.PathLike[str]) -> Path:
         [f"{lab} [{u}]", fmt(metric(run, "iso2631", k), 3),
          fmt(ref.thesis_iso2631(run.scenario, run.controller, k), 3)]
         for k, lab, u in ISO_METRICS])
-    lines += ["## Damper constraint", ""]
+    lines += ["## Actuator constraints", "",
+              "Commands are checked against the actuator limits (thesis 5.3, 2.1) and the ARB rate limit; the "
+              "shortfall is the commanded force (c_cmd · zdef', ARB command) minus the force the vehicle "
+              "delivered.", ""]
     lines += md_table(["Item", "Value"], [
         ["c_min [N·s/m]", fmt(get(m, "constraint", "damper_c_min"))],
         ["c_max [N·s/m]", fmt(get(m, "constraint", "damper_c_max"))],
-        ["Violations", fmt(get(m, "constraint", "violations"), 6)],
+        ["Samples with a command outside the limits or rates", fmt(get(m, "constraint", "violations"), 6)],
+        ["… damping command outside [c_min, c_max]", fmt(get(m, "constraint", "c_command_violations"), 6)],
+        ["… ARB force command above its limit", fmt(get(m, "constraint", "arb_command_violations"), 6)],
+        ["… ARB command faster than its rate limit", fmt(get(m, "constraint", "arb_rate_violations"), 6)],
+        ["Samples where the vehicle delivered a violating value (physics check)",
+         fmt(get(m, "constraint", "delivered_violations"), 6)],
+        ["Damper force shortfall, RMS / peak [N]", f"{fmt(get(m, 'constraint', 'shortfall', 'damper_rms_n'))} / "
+                                                   f"{fmt(get(m, 'constraint', 'shortfall', 'damper_peak_n'))}"],
+        ["ARB force shortfall, RMS / peak [N]", f"{fmt(get(m, 'constraint', 'shortfall', 'arb_rms_n'))} / "
+                                                f"{fmt(get(m, 'constraint', 'shortfall', 'arb_peak_n'))}"],
     ])
     lines += handling.handling_section({run.scenario: {run.controller: run}})
     lines += ["## Figures", ""]

@@ -76,7 +76,8 @@ def iso_table(scenario: str, by_ctrl: Mapping[str, RunRecord]) -> list[str]:
 
 def run_info_table(by_ctrl: Mapping[str, RunRecord]) -> list[str]:
     header = ["Controller", "Status", "Simulated / stop time [s]", "Step [s]", "c_min [N·s/m]",
-              "c_max [N·s/m]", "Constraint violations", "Wall time [s]", "Real-time factor"]
+              "c_max [N·s/m]", "Command violations (c / ARB force / ARB rate)", "Damper / ARB shortfall [%]",
+              "Wall time [s]", "Real-time factor"]
     rows = []
     for c, r in by_ctrl.items():
         m = r.metrics
@@ -86,7 +87,11 @@ def run_info_table(by_ctrl: Mapping[str, RunRecord]) -> list[str]:
             fmt(get(m, "step_size_s")),
             fmt(get(m, "constraint", "damper_c_min")),
             fmt(get(m, "constraint", "damper_c_max")),
-            fmt(get(m, "constraint", "violations"), 6),
+            fmt(get(m, "constraint", "violations"), 6) + " (" + " / ".join(
+                fmt(get(m, "constraint", k), 6) for k in
+                ("c_command_violations", "arb_command_violations", "arb_rate_violations")) + ")",
+            " / ".join(fmt_pct(100 * as_float(get(m, "constraint", "shortfall", k)))
+                       for k in ("damper_relative", "arb_relative")),
             fmt(get(m, "run", "wall_time_s")),
             fmt(get(m, "run", "real_time_factor")),
         ])
