@@ -6,6 +6,7 @@ import subprocess
 import sys
 import zipfile
 
+import numpy as np
 import pytest
 from fmpy.util import read_csv
 
@@ -77,15 +78,36 @@ def test_run_accepts_a_user_scenario_file_and_parameters(capsys, tmp_path, built
     scenario = tmp_path / "pothole.toml"
     scenario.write_text('name = "pothole"\nspeed_kmh = 40.0\nduration_s = 1.5\n'
                         '[[road.right]]\ntype = "bump"\nstart_m = 2.0\nlength_m = 1.0\nheight_m = -0.03\n')
-    light, heavy = tmp_path / "light", tmp_path / "heavy"
-    assert _cosim(capsys, "run", "--scenario", scenario, "--controller", "passive", "--fmu-dir", built_fmus,
-                  "--out", light)[0] == 0
-    assert _cosim(capsys, "run", "--scenario", scenario, "--controller", "passive", "--fmu-dir", built_fmus,
-                  "--param", "mass=2400", "--param", "vehicle.ixx=1400", "--out", heavy)[0] == 0
-    m_light = json.loads((light / "metrics.json").read_text())
-    m_heavy = json.loads((heavy / "metrics.json").read_text())
-    assert m_light["scenario"] == "pothole"
-    assert m_heavy["rms"]["roll_deg"] != m_light["rms"]["roll_deg"]  # the override reached the vehicle
+    code, _, err = _cosim(capsys, "run", "--scenario", scenario, "--controller", "passive", "--fmu-dir", built_fmus,
+                          "--out", tmp_path / "pothole")
+    assert code == 0, err
+    m = json.loads((tmp_path / "pothole" / "metrics.json").read_text())
+    assert m["scenario"] == "pothole" and m["stop_time_s"] == 1.5
+    assert m["rms"]["roll_deg"] > 0  # the bump under the right wheels rolls the car
+
+
+def test_param_reaches_the_components_that_have_it(capsys, tmp_path, built_fmus):
+    """``mass=`` reaches the vehicle and the road (the sine with dwell's steer amplitude comes from a slowly
+    increasing steer test of the car, FMVSS 126 S7.6); ``vehicle.ixx=`` and ``vehicle.mass=`` only the vehicle."""
+    runs = {}
+    for name, extra in (("default", []), ("mass", ["--param", "mass=2400"]), ("vehicle.mass", ["--param",
+                        "vehicle.mass=2400"]), ("vehicle.ixx", ["--param", "vehicle.ixx=1400"])):
+        code, _, err = _cosim(capsys, "run", "--scenario", "sine-dwell", "--controller", "passive", "--stop-time",
+                              "2", *extra, "--fmu-dir", built_fmus, "--out", tmp_path / name)
+        assert code == 0, err
+        runs[name] = read_csv(str(tmp_path / name / "result.csv"))
+    default = runs.pop("default")
+    assert np.ptp(default["steer"]) > 0 and np.ptp(default["roll"]) > 0
+    assert not np.array_equal(runs["mass"]["steer"], default["steer"])  # the road got the heavier car
+    for name in ("vehicle.mass", "vehicle.ixx"):
+        assert np.array_equal(runs[name]["steer"], default["steer"]), name  # the road did not
+        assert not np.array_equal(runs[name]["roll"], default["roll"]), name  # the vehicle did
+
+
+def test_an_unknown_parameter_lists_the_names(capsys, tmp_path, built_fmus):
+    code, _, err = _cosim(capsys, "run", "--scenario", "ramp", "--controller", "passive", "--param", "nope=1",
+                          "--fmu-dir", built_fmus, "--out", tmp_path / "o")
+    _assert_one_line_error(code, err, "nope", "mass", "ixx", "k_t", "damper_c_max")
 
 
 @pytest.mark.parametrize("args, words", [
@@ -175,7 +197,41 @@ def test_fmu_failure_stops_the_run_with_one_line_and_partial_results(capsys, tmp
     assert 0.49 <= result["time"][-1] <= 0.5  # what was computed before the failure is kept
     metrics = json.loads((out_dir / "metrics.json").read_text())
     assert metrics["run"]["partial"] is True and metrics["rms"]["roll_deg"] is not None
+    # the error line is in metrics.json and in the sidecar that marks result.csv partial
+    assert "c_cmd_fl" in metrics["run"]["error"] and metrics["run"]["error"] in lines[0]
+    assert (out_dir / "result.csv.partial").read_text().strip() == metrics["run"]["error"]
 
+
+def test_compare_stops_on_an_fmu_failure_with_exit_1_and_marks_the_pair_partial(capsys, tmp_path, faulty_fmu_dir):
+    out_dir = tmp_path / "cmp"
+    code, _, err = _cosim(capsys, "compare", "--scenario", "ramp", "--controller", "passive", "--fmu-dir",
+                          faulty_fmu_dir, "--out", out_dir)
+    assert code == 1 and "Traceback" not in err
+    assert "c_cmd_fl" in err.strip().splitlines()[-1]
+    assert (out_dir / "ramp" / "passive" / "result.csv.partial").is_file()
+    assert json.loads((out_dir / "comparison.json").read_text())["partial_runs"]
+
+
+def test_run_ssp_stops_on_an_fmu_failure_with_exit_1(capsys, tmp_path, faulty_fmu_dir):
+    archive = tmp_path / "faulty.ssp"
+    assert _cosim(capsys, "export-ssp", "--scenario", "ramp", "--controller", "passive", "--fmu-dir", faulty_fmu_dir,
+                  archive)[0] == 0
+    code, _, err = _cosim(capsys, "run", "--ssp", archive, "--out", tmp_path / "ssp")
+    assert code == 1 and "Traceback" not in err and "c_cmd_fl" in err
+    assert (tmp_path / "ssp" / "result.csv.partial").is_file()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["compare", "--scenario", "nope"], ["nope"]),
+    (["compare", "--controller", "skyhook-x"], ["skyhook-x"]),
+    (["compare", "--controller", "lqr-ca", "--step-size", "0.002"], ["lqr-ca", "sample time"]),
+    (["run", "--scenario", "ramp", "--controller", "hinf-ca", "--step-size", "0.0005"], ["hinf-ca", "sample time"]),
+])
+def test_bad_compare_input_and_a_step_other_than_the_design_step_are_exit_2(capsys, tmp_path, built_fmus, args,
+                                                                            words):
+    code, _, err = _cosim(capsys, *args, "--fmu-dir", built_fmus, "--out", tmp_path / "o")
+    _assert_one_line_error(code, err, *words)
+    assert not (tmp_path / "o").exists()  # refused before anything ran
 
 def test_metrics_of_a_result_csv(capsys, tmp_path, built_fmus):
     out_dir = tmp_path / "m"

@@ -35,7 +35,9 @@ def deviations(built_fmus) -> dict[str, float]:
 
 
 @pytest.mark.parametrize("name", FMU_NAMES)
-def test_cross_check_files_reproduce_the_reference(built_fmus, deviations, name):
+def test_cross_check_files_are_complete_and_re_simulation_is_deterministic(built_fmus, deviations, name):
+    """``_ref.csv`` comes from fmpy on the same FMU: re-simulating it proves determinism and complete files, not
+    correctness (for that, see the next test and the master tests)."""
     files = {suffix: built_fmus / f"{name}{suffix}" for suffix in ("_in.csv", "_ref.csv", "_ref.opt", "_ReadMe.md")}
     assert all(path.is_file() for path in files.values()), [p.name for p in files.values() if not p.is_file()]
     opt = read_opt(files["_ref.opt"])
@@ -51,6 +53,27 @@ def test_cross_check_files_reproduce_the_reference(built_fmus, deviations, name)
         assert any(np.ptp(reference[n]) > 0 for n in reference.dtype.names[1:])
     assert deviations[name] <= opt["RelTol"]
     assert f"RelTol = {REL_TOL:g}" in files["_ReadMe.md"].read_text()
+
+
+def test_vehicle_reference_equals_the_evaluation_vehicle_in_process(built_fmus):
+    """The Vehicle FMU's cross-check reference (FMU + fmpy) against plant.vehicle.EvaluationVehicle driven by the
+    same inputs in process, without FMI: fmpy records the outputs at t_k before it sets the inputs of t_k, so they
+    hold the inputs of t_k-1.  Measured: 2.5e-15 of each output's peak; allowed 1e-12."""
+    from plant.params import load_params
+    from plant.signals import VEHICLE_INPUTS, VEHICLE_OUTPUTS
+    from plant.vehicle import EvaluationVehicle
+
+    inputs, reference = read_csv(built_fmus / "Vehicle_in.csv"), read_csv(built_fmus / "Vehicle_ref.csv")
+    rows = np.column_stack([inputs[n] for n in VEHICLE_INPUTS]).tolist()
+    car = EvaluationVehicle(load_params())
+    outputs = []
+    for k, u in enumerate(rows):
+        outputs.append(car.outputs(rows[max(k - 1, 0)]))
+        car.step(u, STEP_SIZE)
+    outputs = np.array(outputs)
+    for i, name in enumerate(VEHICLE_OUTPUTS):
+        peak = np.max(np.abs(reference[name]))
+        assert np.max(np.abs(outputs[:, i] - reference[name])) <= 1e-12 * max(peak, 1e-300), name
 
 
 def test_vehicle_excitation_has_the_bump_and_varying_commands(built_fmus):
@@ -105,33 +128,41 @@ def _in_child(function: str, *args: str) -> dict:
     return json.loads(proc.stdout.strip().splitlines()[-1])
 
 
-@pytest.mark.parametrize("name", ["Vehicle", *DESIGNED, "Skyhook", "Road"])
+def _window(name: str) -> tuple[int, int]:
+    """Steps where the FMU's outputs move: the Road's default two-bumps reaches its bump at 0.58 s."""
+    return (650, 900) if name == "Road" else (150, 400)
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
 def test_get_run_set_run_reproduces_the_trajectory_bit_for_bit(built_fmus, name):
     result = _in_child("state_round_trip", str(built_fmus), name)
-    assert result["moves"] or name == "Road"  # the trajectory after the saved state moves
+    assert result["moves"] or name == "Passive", result  # outputs move after the saved state (Passive: constant)
     assert result["set_once"] and result["set_twice"] and result["serialized"], result  # bit for bit
 
 
-def test_serialized_state_restores_another_instance(built_fmus):
-    assert _in_child("state_to_another_instance", str(built_fmus))["same"]
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_serialized_state_restores_another_instance(built_fmus, name):
+    assert _in_child("state_to_another_instance", str(built_fmus), name)["same"]
 
 
 def state_round_trip(folder: str, name: str) -> dict:
-    """Get the state after 150 steps, run 250 more; set it back and run again (twice; then via serialisation)."""
+    """Get the state at the start of the window, run through it; set it back and run again (twice; then via
+    serialisation)."""
+    start, stop = _window(name)
     run = _Run(Path(folder) / f"{name}.fmu", name)
     try:
-        run.run(0, 150)  # past the start of the bump
+        run.run(0, start)
         state = run.slave.getFMUstate()
-        first = run.run(150, 400)
+        first = run.run(start, stop)
         run.slave.setFMUstate(state)
-        second = run.run(150, 400)
+        second = run.run(start, stop)
         run.slave.setFMUstate(state)  # a state can be set more than once
-        third = run.run(150, 400)
+        third = run.run(start, stop)
         serialized = run.slave.serializeFMUstate(state)
         run.slave.freeFMUstate(state)
         restored = run.slave.deSerializeFMUstate(serialized)
         run.slave.setFMUstate(restored)
-        fourth = run.run(150, 400)
+        fourth = run.run(start, stop)
         run.slave.freeFMUstate(restored)
     finally:
         run.close()
@@ -139,16 +170,18 @@ def state_round_trip(folder: str, name: str) -> dict:
             "set_twice": third == first, "serialized": fourth == first}
 
 
-def state_to_another_instance(folder: str) -> dict:
-    """A Vehicle state serialised by one instance, deserialised and set in a second: the same continuation."""
-    path = Path(folder) / "Vehicle.fmu"
-    one, two = _Run(path, "Vehicle"), _Run(path, "Vehicle")
+def state_to_another_instance(folder: str, name: str) -> dict:
+    """A state serialised by one instance, deserialised and set in a second: the same continuation."""
+    start, stop = _window(name)
+    path = Path(folder) / f"{name}.fmu"
+    one, two = _Run(path, name), _Run(path, name)
     try:
-        one.run(0, 200)
+        one.run(0, start)
         serialized = one.slave.serializeFMUstate(one.slave.getFMUstate())
-        expected = one.run(200, 300)
+        expected = one.run(start, stop)
+        two.run(0, 10)  # the second instance is elsewhere in its own run
         two.slave.setFMUstate(two.slave.deSerializeFMUstate(serialized))
-        return {"same": two.run(200, 300) == expected}
+        return {"same": two.run(start, stop) == expected}
     finally:
         one.close()
         two.close()

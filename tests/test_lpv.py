@@ -1,14 +1,16 @@
 """LPV-H-infinity: LMI certificate, vertex interpolation, frozen-rho verification grid, robust stability, a
-short nonlinear run.  A reduced problem (one scheduled corner, 2 vertices, ~30 s) keeps the file fast; the full
-16-vertex design is exercised by benchmarks/lpv_synthesis.py."""
+short nonlinear run.  A reduced problem (one scheduled corner, 2 vertices, ~30 s) is synthesised here; the
+shipped 16-vertex design (controllers/designs) is not re-synthesised, but its stored certificate is re-checked
+from its stored X, Y and re-verified on a frozen-rho grid; benchmarks/lpv_synthesis.py times its synthesis."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from controllers import lpv
+from controllers import lmi, lpv
 from controllers.artifact import cached_design
 from controllers.lpv_model import box_coordinates, box_vertices
+from controllers.registry import SHIPPED_DESIGNS, synthesize
 from plant.params import load_params
 from plant.scenarios import SCENARIO_DIR
 
@@ -26,6 +28,42 @@ def artifact(params, tmp_path_factory):
     art, _, _ = cached_design("lpv-hinf-reduced", inputs, lambda: lpv.design(params, scheduled=SCHED),
                               tmp_path_factory.mktemp("lpv"))
     return art
+
+
+@pytest.fixture(scope="module")
+def shipped(params, tmp_path_factory):
+    """The shipped 16-vertex design (found in controllers/designs: no synthesis)."""
+    art, path, cached = synthesize("lpv-hinf", params, tmp_path_factory.mktemp("cache"))
+    assert cached and path.parent == SHIPPED_DESIGNS
+    return art
+
+
+def test_the_shipped_certificate_holds_when_recomputed_from_its_x_and_y(shipped, params):
+    """The stored LMI residuals are recomputed from the stored X, Y on the generalized plant rebuilt from the
+    current parameters and weights: every projected LMI negative definite at all 16 vertices, the coupling
+    [X I; I Y] positive definite, gamma certified."""
+    info, m = shipped.info, shipped.matrices
+    assert info["n_vertices"] == 16 and len(info["scheduled"]) == 4
+    plant = lpv._plant_for(shipped, params)
+    vertices = [plant.at(v) for v in m["vertices"]]
+    again = lmi.projection_residuals(vertices, plant.B2, plant.C2, plant.D12, plant.D21, m["X"], m["Y"],
+                                     info["gamma"])
+    assert again["max_eig_lmi_X"] < 0 and again["max_eig_lmi_Y"] < 0
+    assert again["min_eig_coupling"] > 0 and again["min_eig_X"] > 0 and again["min_eig_Y"] > 0
+    for key, value in info["lmi_residuals"].items():  # the stored certificate is the recomputed one
+        assert again[key] == pytest.approx(value, rel=1e-6, abs=1e-9), key
+    assert info["reconstruction_max_eig"] < 0 and info["closed_loop_brl_max_eig"] < 0
+    assert info["gamma"] >= info["gamma_min"] > 0
+
+
+def test_the_shipped_design_meets_gamma_on_a_frozen_rho_grid(shipped, params):
+    """Every point of a 3^4 grid over the box (vertices, edge midpoints, centre): continuous closed loop stable
+    with H-infinity norm below the certified gamma, and the sampled (ZOH) loop stable."""
+    v = lpv.verify(shipped, params, points=3)
+    assert v["grid_points"] == 81
+    assert v["passed"], v
+    assert v["max_hinf_norm"] < shipped.info["gamma"] and v["max_real_pole"] < 0
+    assert v["max_discrete_spectral_radius"] < 1
 
 
 def test_lmi_residuals_certify(artifact):
@@ -66,12 +104,16 @@ def test_robust_stability_grid(artifact, params, scale):
 
 def test_short_nonlinear_run(artifact, params):
     from controllers.closed_loop import simulate_closed_loop
+    from controllers.passive import PassiveController
     from plant.scenario import load_scenario
     sc = load_scenario(SCENARIO_DIR / "two-bumps.toml")
     r = simulate_closed_loop(lpv.LpvHinfController(artifact, params), sc, params, stop_time=3.0)
+    passive = simulate_closed_loop(PassiveController(params), sc, params, active_arb=False, stop_time=3.0)
     c = np.array([r[f"c_cmd_{k}"] for k in ("fl", "fr", "rl", "rr")])
     assert np.all(np.isfinite(c))
     assert c.min() >= params.damper_c_min and c.max() <= params.damper_c_max
     f = np.array([r["arb_cmd_front"], r["arb_cmd_rear"]])
     assert np.abs(f).max() <= params.arb_force_max + 1e-9
-    assert np.abs(r["roll"]).max() < 0.2
+    # the reduced design (one scheduled corner) still rolls less than the passive car on the left bump
+    assert np.sqrt(np.mean(r["roll"] ** 2)) < np.sqrt(np.mean(passive["roll"] ** 2))
+    assert np.abs(r["roll"]).max() < np.abs(passive["roll"]).max()

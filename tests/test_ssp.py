@@ -14,7 +14,6 @@ from cosim.master.errors import ConfigurationError
 from cosim.master.execution import simulate_system
 from cosim.master.ssp import STEP_ANNOTATION, load_ssp
 from cosim.master.system import Component, System, connect
-from cosim.study.car import car_system
 from plant.scenarios import scenario_path
 
 
@@ -62,21 +61,62 @@ def test_export_validates_and_reads_back_with_fmpy(exported):
           "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
     exp = root.find("ssd:DefaultExperiment", ns)
     assert float(exp.get("stopTime")) == 1.0
-    assert exp.find("ssd:Annotations/ssc:Annotation", ns).get("type") == STEP_ANNOTATION
+    annotation = exp.find("ssd:Annotations/ssc:Annotation", ns)
+    assert annotation.get("type") == STEP_ANNOTATION and float(annotation[0].get("stepSize")) == 1e-3
     real = root.find(".//ssd:Connector[@name='road_z_fl']/ssc:Real", ns)
     assert real.get("unit") == "m" and root.find("ssd:Units/ssc:Unit[@name='m']", ns) is not None
 
 
-def test_round_trip_is_bit_for_bit(exported, built_fmus, tmp_path, capsys):
-    code, _, err = _cosim(capsys, "run", "--ssp", exported, "--out", tmp_path / "run")
+#: non-default pairs: active ARB, two-track car and a --param override; a non-default step (passive: the only
+#: controller without a design sample time)
+ROUND_TRIPS = {
+    "skyhook-two-track-mass": (["--scenario", "sine-dwell", "--controller", "skyhook", "--param", "mass=2100"],
+                               0.001, 2.0),
+    "passive-2ms-step": (["--scenario", "ramp", "--controller", "passive", "--param", "vehicle.k_t=250000",
+                          "--step-size", "0.002"], 0.002, 1.0),
+}
+
+
+@pytest.mark.parametrize("case", ROUND_TRIPS)
+def test_round_trip_equals_cosim_run_bit_for_bit(case, built_fmus, tmp_path, capsys):
+    """An exported SSP run by the master gives the very result.csv values of ``cosim run`` of the same pair:
+    the parameter bindings (active ARB, two-track, --param) and the step annotation are honoured."""
+    args, step, stop = ROUND_TRIPS[case]
+    common = [*args, "--stop-time", str(stop), "--fmu-dir", built_fmus]
+    archive = tmp_path / "car.ssp"
+    code, _, err = _cosim(capsys, "export-ssp", *common, archive)
     assert code == 0, err
-    from_ssp = read_csv(str(tmp_path / "run" / "result.csv"))
-    system = car_system(built_fmus, "passive", scenario_text=scenario_path("ramp").read_text())
-    direct = simulate_system(system, stop_time=1.0, step_size=1e-3, names="prefixed").samples
-    assert from_ssp.dtype.names == direct.dtype.names
-    assert "vehicle.roll" in direct.dtype.names and len(direct) == 1001
-    for name in direct.dtype.names:
-        assert np.array_equal(from_ssp[name].astype(np.float64), direct[name].astype(np.float64)), name
+    ns = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+          "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon"}
+    with zipfile.ZipFile(archive) as zf:
+        root = etree.fromstring(zf.read("SystemStructure.ssd"))
+    annotation = root.find("ssd:DefaultExperiment/ssd:Annotations/ssc:Annotation", ns)
+    assert annotation.get("type") == STEP_ANNOTATION
+    assert float(annotation[0].get("stepSize")) == step
+    code, _, err = _cosim(capsys, "run", "--ssp", archive, "--out", tmp_path / "ssp")
+    assert code == 0, err
+    code, _, err = _cosim(capsys, "run", *common, "--out", tmp_path / "run")
+    assert code == 0, err
+    from_ssp = read_csv(str(tmp_path / "ssp" / "result.csv"))
+    direct = read_csv(str(tmp_path / "run" / "result.csv"))
+    assert len(direct) == len(from_ssp) == round(stop / step) + 1
+    compared = 0
+    for component, variable in [("vehicle", n) for n in ("roll", "heave", "pitch_rate", "arb_f_front", "tire_f_fl",
+                                                         "yaw_rate", "damper_c_rr")] + [("controller", "c_cmd_fl")]:
+        assert np.array_equal(from_ssp[f"{component}.{variable}"], direct[variable]), variable
+        compared += 1
+    assert compared == 8 and np.max(np.abs(direct["roll"])) > 1e-3
+
+
+def test_dropping_the_parameter_bindings_changes_the_result(built_fmus, tmp_path, capsys):
+    """The round trip above can fail: without its --param the same pair gives other numbers."""
+    out = {}
+    for name, extra in (("with", ["--param", "mass=2100"]), ("without", [])):
+        code, _, err = _cosim(capsys, "run", "--scenario", "sine-dwell", "--controller", "skyhook", "--stop-time", "2",
+                              *extra, "--fmu-dir", built_fmus, "--out", tmp_path / name)
+        assert code == 0, err
+        out[name] = read_csv(str(tmp_path / name / "result.csv"))
+    assert not np.array_equal(out["with"]["roll"], out["without"]["roll"])
 
 
 # --- a third-party-like archive, written by hand ---------------------------------------------------------------
