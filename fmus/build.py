@@ -152,8 +152,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--if-stale", action="store_true",
                         help="build only if the folder's manifest is missing or older than the sources")
     parser.add_argument("--native", action="store_true",
-                        help="build the native (C, Python-free) controller FMUs instead (fmus.native; default "
-                             "folder build/native)")
+                        help="build the native (C, Python-free) FMUs instead: every controller, Vehicle and Road "
+                             "(fmus.native; default folder build/native)")
     args = parser.parse_args(argv)
     if args.native:
         from fmus.native.__main__ import main as native_main

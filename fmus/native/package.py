@@ -207,34 +207,49 @@ def build_native_fmu(controller: str, out_dir: str | Path, *, cache_dir: str | P
 
 
 def build_native_all(out_dir: str | Path = DEFAULT_OUT, *, cache_dir: str | Path = Path("build") / "synthesis",
-                     cross_check: bool = True) -> list[Path]:
-    """Build the native FMU of every controller into ``out_dir`` (plus cross-check files and a manifest)."""
-    from fmus.build import sources_digest
+                     cross_check: bool = True, plant: bool = True) -> list[Path]:
+    """Build the native FMU of every controller into ``out_dir`` (plus cross-check files and a manifest); with
+    ``plant`` also the native ``Vehicle.fmu`` and ``Road.fmu`` (every built-in scenario, :mod:`.plant_package`)."""
     from fmus.cross_check import write_cross_checks
 
     params = load_params()
     paths = [build_native_fmu(name, out_dir, cache_dir=cache_dir, params=params) for name in MODEL_IDENTIFIERS]
+    if plant:
+        from .plant_package import build_native_plant
+
+        paths += build_native_plant(out_dir, params=params, cross_check=False)
     if cross_check:
         write_cross_checks(paths, out_dir)  # <Name>_in.csv, _ref.csv, _ref.opt, _ReadMe.md next to each FMU
     (Path(out_dir) / MANIFEST).write_text(json.dumps(
-        {"sources_digest": sources_digest(), "native": True, "fmus": [p.name for p in paths]}, indent=2) + "\n")
+        {"sources_digest": native_digest(), "native": True, "fmus": [p.name for p in paths]}, indent=2) + "\n")
     return paths
 
 
-def native_paths(out_dir: str | Path) -> list[Path]:
+def native_digest() -> str:
+    """:func:`fmus.build.sources_digest` plus the C sources of the native FMUs (templates/, plant_c/)."""
+    from fmus.build import sources_digest
+
+    digest = hashlib.sha256(sources_digest().encode())
+    here = Path(__file__).resolve().parent
+    for path in sorted(p for folder in ("templates", "plant_c") for p in (here / folder).rglob("*") if p.is_file()):
+        digest.update(f"{path.relative_to(here)}\0".encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def native_paths(out_dir: str | Path, *, plant: bool = True) -> list[Path]:
     """Where :func:`build_native_all` puts the FMUs."""
-    return [Path(out_dir) / f"{ident}.fmu" for ident in MODEL_IDENTIFIERS.values()]
+    plant_ids = ("Vehicle", "Road") if plant else ()
+    return [Path(out_dir) / f"{ident}.fmu" for ident in (*MODEL_IDENTIFIERS.values(), *plant_ids)]
 
 
 def is_up_to_date(out_dir: str | Path) -> bool:
     """True when ``out_dir`` holds every native FMU, built from the current sources."""
-    from fmus.build import sources_digest
-
     try:
         manifest = json.loads((Path(out_dir) / MANIFEST).read_text())
     except (OSError, ValueError):
         return False
-    return manifest.get("sources_digest") == sources_digest() and all(p.is_file() for p in native_paths(out_dir))
+    return manifest.get("sources_digest") == native_digest() and all(p.is_file() for p in native_paths(out_dir))
 
 
 __all__ = ["build_native_fmu", "build_native_all", "native_paths", "is_up_to_date", "model_description",

@@ -327,18 +327,23 @@ def _builtin_scenarios() -> dict[str, Path]:
     return dict(builtin_scenarios())
 
 
+def _scenario_path(item: str | os.PathLike[str]) -> Path:
+    """A built-in scenario's file by name, or a scenario file's path (the catalogue's lookup and messages)."""
+    from cosim.catalogue import scenario_path
+
+    return Path(scenario_path(item))
+
+
 def scenario_files(scenarios: Iterable[str | os.PathLike[str]] | None = None) -> dict[str, Path]:
     """Scenario files by name: built-in names and/or paths of scenario files (default: every built-in).
 
     A file's name is its stem (as the catalogue names the built-ins), made file-name safe.
     """
-    builtins = _builtin_scenarios()
     if scenarios is None:
-        return builtins
+        return _builtin_scenarios()
     out: dict[str, Path] = {}
     for item in scenarios:
-        text = os.fspath(item)
-        path = builtins[text] if isinstance(item, str) and text in builtins else Path(text)
+        path = _scenario_path(item)
         name = safe_name(path.stem)
         if name in out and out[name] != path:
             raise ValueError(f"two scenario files named '{name}': {out[name]} and {path}")

@@ -108,7 +108,13 @@ int rm_load(const char *path, RoadTables *tables, RoadScenario *sc, char *messag
         snprintf(message, size, "%s: truncated or malformed road data", path);
         return -1;
     }
-    tables->key = fnv1a(14695981039346656037ULL, d, n * sizeof(double));
+    { /* the fingerprint: the headers and every 997th value (cheap for a 10 MB file, still telling files apart) */
+        size_t i;
+        unsigned long long key = fnv1a(14695981039346656037ULL, d, N_HEADER * sizeof(double));
+        key = fnv1a(key, &n, sizeof n);
+        for (i = N_HEADER; i < n; i += 997) key = fnv1a(key, d + i, sizeof(double));
+        tables->key = fnv1a(key, d + n - 1, sizeof(double));
+    }
     return 0;
 }
 

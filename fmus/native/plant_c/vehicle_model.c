@@ -187,11 +187,13 @@ void vm_reset(Vehicle *v) {
 
 /* EvaluationVehicle.lateral_forces: slip angle, F_y (wheel axes) and F_y (vehicle axes) per wheel; the lateral
  * force and yaw moment about the CG.  alpha_p = delta_p - atan2(v_y + x_p r, v_x - y_p r) (ISO 8855). */
-static void lateral_forces(const Vehicle *v, const double *x, const double *u, const double normal_loads[4],
-                           double alpha[4], double f_wheel[4], double f_lat[4], double *f_y_total, double *m_z) {
+static void lateral_forces(const Vehicle *v, const double *x, const double *u, const double steer_cs[2],
+                           const double normal_loads[4], double alpha[4], double f_wheel[4], double f_lat[4],
+                           double *f_y_total, double *m_z) {
     const double v_x = u[VM_U_SPEED], steer = u[VM_U_STEER];
     const double v_y = x[VM_X_VY], r = x[VM_X_R];
-    double c_d, s_d, fy_sum = 0.0, mz = 0.0;
+    const double c_d = steer_cs[0], s_d = steer_cs[1]; /* cos(steer), sin(steer) */
+    double fy_sum = 0.0, mz = 0.0;
     int i;
     for (i = 0; i < 4; i++) alpha[i] = f_wheel[i] = f_lat[i] = 0.0;
     if (v_x < VM_MIN_TWO_TRACK_SPEED) {
@@ -199,8 +201,6 @@ static void lateral_forces(const Vehicle *v, const double *x, const double *u, c
         *m_z = 0.0;
         return;
     }
-    c_d = cos(steer);
-    s_d = sin(steer);
     for (i = 0; i < 4; i++) {
         const double delta = i < 2 ? steer : 0.0;
         const double a = delta - atan2(v_y + v->x_pos[i] * r, v_x - v->b[i] * r);
@@ -223,7 +223,9 @@ static void lateral_forces(const Vehicle *v, const double *x, const double *u, c
     *m_z = mz;
 }
 
-void vm_evaluate(const Vehicle *v, const double *x, const double *u, double *dx, VmCorners *corners) {
+/* The right-hand side with cos(steer), sin(steer) given (they are constant over a step: computed once) */
+static void evaluate(const Vehicle *v, const double *x, const double *u, const double steer_cs[2], double *dx,
+                     VmCorners *corners) {
     const PlantParams *p = &v->p;
     const double c_min = p->damper_c_min, c_max = p->damper_c_max, tau_d = v->damper_tau;
     const double gap_c = p->bump_gap_compression, gap_r = p->bump_gap_rebound;
@@ -255,7 +257,7 @@ void vm_evaluate(const Vehicle *v, const double *x, const double *u, double *dx,
         tire_f[i] = n > 0.0 ? n : 0.0; /* Python max(0.0, n): 0.0 unless n > 0.0 */
     }
     if (v->two_track) {
-        lateral_forces(v, x, u, tire_f, alpha, f_wheel, f_lat, &f_y_total, &m_z);
+        lateral_forces(v, x, u, steer_cs, tire_f, alpha, f_wheel, f_lat, &f_y_total, &m_z);
         a_y = f_y_total / v->total_mass;
         for (i = 0; i < 4; i++) jack[i] = f_lat[i] * v->jack[i]; /* jacking through the roll centres */
     } else {
@@ -318,6 +320,17 @@ void vm_evaluate(const Vehicle *v, const double *x, const double *u, double *dx,
     }
 }
 
+static void steer_trig(const Vehicle *v, const double *u, double steer_cs[2]) {
+    steer_cs[0] = v->two_track ? cos(u[VM_U_STEER]) : 1.0;
+    steer_cs[1] = v->two_track ? sin(u[VM_U_STEER]) : 0.0;
+}
+
+void vm_evaluate(const Vehicle *v, const double *x, const double *u, double *dx, VmCorners *corners) {
+    double steer_cs[2];
+    steer_trig(v, u, steer_cs);
+    evaluate(v, x, u, steer_cs, dx, corners);
+}
+
 /* EvaluationVehicle.step: classical RK4, n = max(1, ceil(dt / max_step - 1e-9)) equal internal steps, inputs
  * held; the damper coefficients and ARB forces clipped to their limits after every internal step. */
 void vm_step(Vehicle *v, const double *u, double dt) {
@@ -327,17 +340,18 @@ void vm_step(Vehicle *v, const double *u, double dt) {
     const double h2 = 0.5 * h, h6 = h / 6.0;
     const double c_min = v->p.damper_c_min, c_max = v->p.damper_c_max, f_max = v->arb_force_max;
     double k1[VM_N_STATES], k2[VM_N_STATES], k3[VM_N_STATES], k4[VM_N_STATES], xs[VM_N_STATES];
-    double *x = v->x;
+    double *x = v->x, steer_cs[2];
     long s;
     int i;
+    steer_trig(v, u, steer_cs);
     for (s = 0; s < n; s++) {
-        vm_evaluate(v, x, u, k1, NULL);
+        evaluate(v, x, u, steer_cs, k1, NULL);
         for (i = 0; i < VM_N_STATES; i++) xs[i] = x[i] + h2 * k1[i];
-        vm_evaluate(v, xs, u, k2, NULL);
+        evaluate(v, xs, u, steer_cs, k2, NULL);
         for (i = 0; i < VM_N_STATES; i++) xs[i] = x[i] + h2 * k2[i];
-        vm_evaluate(v, xs, u, k3, NULL);
+        evaluate(v, xs, u, steer_cs, k3, NULL);
         for (i = 0; i < VM_N_STATES; i++) xs[i] = x[i] + h * k3[i];
-        vm_evaluate(v, xs, u, k4, NULL);
+        evaluate(v, xs, u, steer_cs, k4, NULL);
         for (i = 0; i < VM_N_STATES; i++) x[i] = x[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
         for (i = 14; i < 18; i++) x[i] = clip(x[i], c_min, c_max); /* hard saturation of the damper coefficient */
         x[18] = clip(x[18], -f_max, f_max);
