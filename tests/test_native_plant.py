@@ -585,3 +585,37 @@ def test_the_c_host_runs_the_native_closed_loop_like_the_python_master(scenario,
                                 record=RECORD).samples
         assert np.array_equal(host.samples[:, 1:], np.column_stack([np.asarray(mixed[f"{c}.{n}"], float)
                                                                     for c, n in RECORD]))
+
+
+# ---- in process: fmus.native.plant_lib ----------------------------------------------------------------------
+@pytest.mark.parametrize("scenario,controller", [("two-bumps", "passive"), ("sine-dwell", "lqr-ca"),
+                                                 ("turn-180-steer", "sh-add"), ("iso8608-c-60", "hinf-ca")])
+def test_the_in_process_native_plant_gives_the_python_closed_loop(scenario, controller, python_loops):
+    from fmus.native.plant_lib import ROW_NAMES, simulate_closed_loop_native
+
+    if CC is None:
+        pytest.skip("no C compiler on this machine")
+    expected = python_loops(scenario, controller) if controller in ("passive", "lqr-ca") else None
+    if expected is None:
+        from controllers.closed_loop import simulate_closed_loop
+
+        expected = simulate_closed_loop(python_controller(controller), resolve_scenario(scenario), P)
+    native = simulate_closed_loop_native(python_controller(controller), resolve_scenario(scenario), P,
+                                         active_arb=controller != "passive")
+    assert native.dtype.names == expected.dtype.names == tuple(ROW_NAMES)
+    for name in ROW_NAMES:  # the same controller object, the C plant: bit for bit
+        assert np.array_equal(native[name], expected[name]), name
+
+
+def test_the_in_process_native_plant_with_a_native_controller_fmu(native_car, python_loops, built_fmus):
+    from fmus.native.plant_lib import ROW_NAMES, simulate_closed_loop_native
+
+    for scenario, controller, tolerance in (("two-bumps", "passive", 0.0), ("sine-dwell", "lqr-ca", 1e-10)):
+        expected = python_loops(scenario, controller)
+        native = simulate_closed_loop_native(native_car / f"{IDENTIFIERS[controller]}.fmu", resolve_scenario(scenario),
+                                             P, active_arb=controller != "passive")
+        reference = np.column_stack([expected[n] for n in ROW_NAMES])
+        # lqr-ca: the native law's last-bit differences, amplified by CA1 in the commands (see HOST_CASES)
+        assert relative_error(np.column_stack([native[n] for n in ROW_NAMES]), reference) <= tolerance
+    with pytest.raises(ValueError, match="not a native"):  # a pythonfmu controller needs the Python loop
+        simulate_closed_loop_native(built_fmus / "LqrCa.fmu", resolve_scenario("ramp"), P)
