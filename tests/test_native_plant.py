@@ -615,7 +615,8 @@ def test_the_in_process_native_plant_with_a_native_controller_fmu(native_car, py
         native = simulate_closed_loop_native(native_car / f"{IDENTIFIERS[controller]}.fmu", resolve_scenario(scenario),
                                              P, active_arb=controller != "passive")
         reference = np.column_stack([expected[n] for n in ROW_NAMES])
-        # lqr-ca: the native law's last-bit differences, amplified by CA1 in the commands (see HOST_CASES)
+        # lqr-ca: the native law's last-bit differences, amplified by CA1 in the commands (see HOST_CASES);
+        # measured 1.1e-11 (passive: 0)
         assert relative_error(np.column_stack([native[n] for n in ROW_NAMES]), reference) <= tolerance
     with pytest.raises(ValueError, match="not a native"):  # a pythonfmu controller needs the Python loop
         simulate_closed_loop_native(built_fmus / "LqrCa.fmu", resolve_scenario("ramp"), P)

@@ -79,14 +79,14 @@ def library() -> ctypes.CDLL:
     folder = _build_dir() / _digest()
     lib_path = folder / "libplant.so"
     if not lib_path.is_file():
-        sources = folder / "sources"
-        sources.mkdir(parents=True, exist_ok=True)
-        for name in (*LIB_SOURCES, *LIB_HEADERS):
-            (sources / name).write_bytes((C_DIR / name).read_bytes())
-        (sources / "plant_params.h").write_text(plant_params_header())
-        tmp = folder / f"libplant.{os.getpid()}.so"
-        compile_sources(sources, LIB_SOURCES, tmp)
-        tmp.replace(lib_path)  # atomic: another process may be compiling the same library
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryDirectory(prefix="libplant_", dir=folder) as tmp:  # private: others may compile too
+            sources = Path(tmp)
+            for name in (*LIB_SOURCES, *LIB_HEADERS):
+                (sources / name).write_bytes((C_DIR / name).read_bytes())
+            (sources / "plant_params.h").write_text(plant_params_header())
+            compile_sources(sources, LIB_SOURCES, sources / "libplant.so")
+            (sources / "libplant.so").replace(lib_path)  # atomic
     lib = ctypes.CDLL(str(lib_path))
     dp = ctypes.POINTER(ctypes.c_double)
     lib.plant_new.restype = ctypes.c_void_p

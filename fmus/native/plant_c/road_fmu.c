@@ -20,6 +20,10 @@
 #define MAX_SCENARIOS 256
 #define MAX_NAME 128
 
+/* the generated layout and the model agree (compile-time checks) */
+typedef char road_outputs_match[(ROAD_VR_YAW_RATE - ROAD_VR_OUTPUTS == RM_N_OUTPUTS) ? 1 : -1];
+typedef char road_params_match[(FMU_N_REALS - ROAD_VR_PARAMS == PLANT_N_PARAMS) ? 1 : -1];
+
 /* x in the shortest of %.15g / %.17g that reads back as x */
 static void format_exact(char *out, size_t size, double x) {
     snprintf(out, size, "%.15g", x);

@@ -9,6 +9,11 @@
 
 #include "plant_fmu.h"
 
+/* the generated layout and the model agree (compile-time checks) */
+typedef char vehicle_inputs_match[(VEHICLE_VR_OUTPUTS - VEHICLE_VR_INPUTS == VM_N_INPUTS) ? 1 : -1];
+typedef char vehicle_outputs_match[(VEHICLE_VR_PARAMS - VEHICLE_VR_OUTPUTS == VM_N_OUTPUTS) ? 1 : -1];
+typedef char vehicle_params_match[(VEHICLE_VR_MAX_STEP - VEHICLE_VR_PARAMS == PLANT_N_PARAMS) ? 1 : -1];
+
 int fmu_initialize(FmuModel *m, FmuResources *res, const fmi2Real *r, const fmi2Boolean *b, const char *const *s,
                    const char *resource_dir, char *message, size_t size) {
     PlantParams p;
