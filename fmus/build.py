@@ -144,7 +144,8 @@ def sources_digest() -> str:
     digest = hashlib.sha256()
     roots = [Path(plant.__file__).parent, Path(controllers.__file__).parent, FMU_DIR]
     for root in roots:
-        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".npz") and p.is_file()):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".npz", ".c", ".h")
+                           and p.is_file()):
             digest.update(f"{root.name}/{path.relative_to(root)}\0".encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
@@ -185,8 +186,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--if-stale", action="store_true",
                         help="build only if the folder's manifest is missing or older than the sources")
     parser.add_argument("--native", action="store_true",
-                        help="build the native (C, Python-free) controller FMUs instead (fmus.native; default "
-                             "folder build/native)")
+                        help="build the native (C, Python-free) FMUs instead: every controller, Vehicle and Road "
+                             "(fmus.native; default folder build/native)")
     args = parser.parse_args(argv)
     if args.native:
         from fmus.native.__main__ import main as native_main
