@@ -17,10 +17,12 @@ $(BIN)/cosim: pyproject.toml
 
 install: $(BIN)/cosim
 
+# compare runs the native FMUs (built into build/native) when a C compiler is there, else the pythonfmu ones
 report: install
 	$(BIN)/cosim build --out $(FMUS)
 	$(BIN)/cosim validate --fmu-dir $(FMUS)
-	$(BIN)/cosim compare --fmu-dir $(FMUS) --out $(OUT)
+	$(BIN)/cosim compare --out $(OUT)
+	if [ -f build/native/manifest.json ]; then $(BIN)/cosim validate --native; fi
 
 test: install
 	$(BIN)/ruff check .

@@ -10,13 +10,12 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import subprocess
 import sys
 from pathlib import Path
 from typing import Sequence
 
-DEFAULT_FMU_DIR = Path("build") / "fmus"
-DEFAULT_NATIVE_DIR = Path("build") / "native"  # native (C, Python-free) controller FMUs, fmus.native
+DEFAULT_FMU_DIR = Path("build") / "fmus"  # pythonfmu FMUs (cosim.study.fmu_sources)
+DEFAULT_NATIVE_DIR = Path("build") / "native"  # native (C, Python-free) FMUs
 DEFAULT_CACHE_DIR = Path("build") / "synthesis"
 
 
@@ -48,47 +47,6 @@ def _progress_bar(total: float, label: str):
     return update, bar.close
 
 
-def ensure_fmus(fmu_dir: Path, controllers: Sequence[str]) -> None:
-    """Make sure ``fmu_dir`` has what a run with ``controllers`` needs, built from the current sources.
-
-    A folder made by ``cosim build`` (it has a ``manifest.json``) is rebuilt when the sources changed since;
-    a folder of FMUs from elsewhere (no manifest) is used as it is; missing FMUs are built.
-    """
-    from controllers.catalogue import CONTROLLERS
-
-    from .study.car import ROAD_FMU, VEHICLE_FMU
-
-    wanted = [ROAD_FMU, VEHICLE_FMU] + [CONTROLLERS[c].model_identifier for c in controllers]
-    if any(not (fmu_dir / f"{n}.fmu").is_file() for n in wanted):
-        build_fmus(fmu_dir)
-    elif (fmu_dir / "manifest.json").is_file():
-        build_fmus(fmu_dir, if_stale=True)
-
-
-def build_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False) -> list[Path]:
-    """Build every FMU into ``out_dir``, synthesising controller designs missing from ``cache_dir``.
-
-    Runs in a subprocess: the master does not import pythonfmu.  With ``if_stale`` nothing is rebuilt when
-    the folder's manifest matches the current sources.
-    """
-    command = [sys.executable, "-m", "fmus.build", "--out", str(out_dir), "--cache-dir", str(cache_dir)]
-    proc = subprocess.run(command + (["--if-stale"] if if_stale else []), capture_output=True, text=True)
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["unknown error"])[-1]
-        raise UsageError(f"building the FMUs failed: {last}")
-    return [Path(line) for line in proc.stdout.split()]
-
-
-def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False) -> list[Path]:
-    """Build the native (C) controller FMUs into ``out_dir`` in a subprocess (``python -m fmus.build --native``)."""
-    command = [sys.executable, "-m", "fmus.build", "--native", "--out", str(out_dir), "--cache-dir", str(cache_dir)]
-    proc = subprocess.run(command + (["--if-stale"] if if_stale else []), capture_output=True, text=True)
-    if proc.returncode != 0:
-        last = (proc.stderr.strip().splitlines() or ["unknown error"])[-1]
-        raise UsageError(f"building the native FMUs failed: {last}")
-    return [Path(line) for line in proc.stdout.split()]
-
-
 def _parse_params(pairs: Sequence[str]) -> dict[str, str]:
     params: dict[str, str] = {}
     for pair in pairs or []:
@@ -117,40 +75,36 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def cmd_build(args: argparse.Namespace) -> int:
-    if args.native:
-        paths = build_native_fmus(Path(args.out or DEFAULT_NATIVE_DIR), Path(args.cache_dir))
-    else:
-        paths = build_fmus(Path(args.out or DEFAULT_FMU_DIR), Path(args.cache_dir))
+    from .study.fmu_sources import build
+
+    folder = Path(args.out or (DEFAULT_NATIVE_DIR if args.native else DEFAULT_FMU_DIR))
+    paths = build(folder, native=args.native, cache_dir=Path(args.cache_dir))
     for path in paths:
         print(path)
     return 0
 
 
-def _car_fmus(args: argparse.Namespace, controller: str):
-    """The FMU files of a run: the car of ``--fmu-dir`` (see :func:`ensure_fmus`), the controller's native FMU
-    with ``--native``."""
-    from .study.car import CarFmus
+def _prepare_fmus(args: argparse.Namespace, controllers: Sequence[str]) -> tuple[Path, str]:
+    """The folder and kind of the command's FMUs, built once per command (cosim.study.fmu_sources.prepare)."""
+    from .study.fmu_sources import prepare
 
-    fmu_dir = Path(args.fmu_dir)
-    if not getattr(args, "native", False):
-        return CarFmus.in_folder(fmu_dir, controller)
-    native_dir = Path(args.native_dir)
-    build_native_fmus(native_dir, if_stale=True)
-    fmus = CarFmus.in_folder(fmu_dir, controller, controller_dir=native_dir)
-    if fmus.missing():
-        raise UsageError(f"no native FMU {fmus.controller} for controller '{controller}'")
-    return fmus
+    requested = "native" if getattr(args, "native", False) else getattr(args, "fmu_kind", "auto")
+    folder = Path(args.fmu_dir) if args.fmu_dir is not None else None
+    return prepare(requested, folder, controllers, Path(getattr(args, "cache_dir", DEFAULT_CACHE_DIR)))
 
 
-def _spec(args: argparse.Namespace, source, controller: str):
+def _spec(args: argparse.Namespace, source, controller: str, fmus: tuple[Path, str]):
     """The run specification of one (scenario, controller) pair of the command line, checked once."""
     from controllers.catalogue import SAMPLE_TIME_S
 
+    from .study.fmu_sources import car_fmus
     from .study.spec import make_run_spec
 
+    params = _parse_params(args.param)
+    folder, kind = fmus
+    files = car_fmus(source, controller, kind=kind, folder=folder, params=params)
     step = args.step_size if args.step_size is not None else SAMPLE_TIME_S
-    return make_run_spec(source, controller, _car_fmus(args, controller), step_size=step,
-                         stop_time=args.stop_time, params=_parse_params(args.param),
+    return make_run_spec(source, controller, files, step_size=step, stop_time=args.stop_time, params=params,
                          algorithm=getattr(args, "algorithm", "gauss-seidel"))
 
 
@@ -176,9 +130,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError("give --scenario and --controller (or --ssp FILE.ssp)")
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
-    ensure_fmus(Path(args.fmu_dir), [args.controller])
-    spec = _spec(args, source, args.controller)
-    label = f"{source.name}/{args.controller}" + (" (native)" if args.native else "")
+    fmus = _prepare_fmus(args, [args.controller])
+    spec = _spec(args, source, args.controller, fmus)
+    label = f"{source.name}/{args.controller} ({fmus[1]})"
     record = _run(spec, Path(args.out), label)
     m = record.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
@@ -240,8 +194,7 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
-    ensure_fmus(Path(args.fmu_dir), [args.controller])
-    spec = _spec(args, source, args.controller)
+    spec = _spec(args, source, args.controller, _prepare_fmus(args, [args.controller]))
     out = export_ssp(spec.system(), Path(args.out), step_size=spec.step_size, stop_time=spec.stop_time,
                      name=f"{source.name}-{args.controller}")
     print(out)
@@ -256,8 +209,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     sources = [load_scenario_source(s) for s in (args.scenario or _builtin_names())]
     controllers = controller_names(args.controller)
-    ensure_fmus(Path(args.fmu_dir), controllers)
-    specs = [_spec(args, source, controller) for source in sources for controller in controllers]
+    fmus = _prepare_fmus(args, controllers)
+    specs = [_spec(args, source, controller, fmus) for source in sources for controller in controllers]
     out = Path(args.out)
     records: list[RunRecord] = []
     failed: list[str] = []
@@ -393,7 +346,8 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    folder = Path(args.native_dir) if args.native else Path(args.fmu_dir)
+    folder = Path(args.fmu_dir) if args.fmu_dir is not None else (DEFAULT_NATIVE_DIR if args.native
+                                                                    else DEFAULT_FMU_DIR)
     files = [Path(f) for f in args.fmus] or sorted(folder.glob("*.fmu"))
     if not files:
         build = "cosim build --native" if args.native else "cosim build"
@@ -425,12 +379,20 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build", help="build all FMUs")
     p.add_argument("--out", default=None, help="output folder (default build/fmus; with --native build/native)")
     p.add_argument("--native", action="store_true",
-                   help="build the native (C, Python-free) controller FMUs instead, with the system C compiler")
+                   help="build the native (C, Python-free) FMUs instead, with the system C compiler")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache (default build/synthesis)")
     p.set_defaults(func=cmd_build)
 
+    def fmu_options(p: argparse.ArgumentParser) -> None:
+        p.add_argument("--fmu-kind", choices=["auto", "native", "pythonfmu"], default="auto",
+                       help="native (C) or pythonfmu FMUs; auto (default): native when a C compiler is there")
+        p.add_argument("--native", action="store_true", help="the same as --fmu-kind native")
+        p.add_argument("--fmu-dir", default=None,
+                       help="folder of the FMUs (built if missing or stale; default build/native or build/fmus "
+                            "by kind; a folder of cosim build keeps its kind)")
+
     def run_options(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), help="folder with the built FMUs (built if missing)")
+        fmu_options(p)
         p.add_argument("--step-size", type=_positive_float("--step-size"), default=1e-3, help="communication step [s]")
         p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=None,
                        help="stop time [s] (default: scenario duration)")
@@ -443,9 +405,6 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default=None, help="built-in name or path of a scenario .toml file")
     p.add_argument("--controller", default=None, help="controller name (see 'cosim list')")
     run_options(p)
-    p.add_argument("--native", action="store_true",
-                   help="use the controller's native (C) FMU from --native-dir (built if missing or stale)")
-    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR), help="folder of the native controller FMUs")
     p.add_argument("--ssp", default=None, metavar="FILE.ssp",
                    help="run this SSP 1.0 system instead (step and stop time from the archive unless given); "
                         "writes OUT/result.csv with component.variable columns")
@@ -457,7 +416,7 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("out", metavar="OUT.ssp", help="the archive to write")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                    help="parameter override, as for 'cosim run' (repeatable)")
-    p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR), help="folder with the built FMUs (built if missing)")
+    fmu_options(p)
     p.add_argument("--step-size", type=_positive_float("--step-size"), default=1e-3,
                    help="communication step [s] stored in the archive")
     p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=None,
@@ -487,9 +446,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("validate", help="validate FMUs with fmpy (non-zero exit on any problem)")
     p.add_argument("fmus", nargs="*", help="FMU files (default: every FMU in --fmu-dir, or --native-dir with --native)")
-    p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR))
-    p.add_argument("--native", action="store_true", help="validate the native controller FMUs of --native-dir")
-    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR))
+    p.add_argument("--fmu-dir", default=None,
+                   help="folder of the FMUs (default build/fmus, with --native build/native)")
+    p.add_argument("--native", action="store_true", help="validate the native FMUs (default folder build/native)")
     p.set_defaults(func=cmd_validate)
     return parser
 

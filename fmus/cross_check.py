@@ -191,10 +191,11 @@ def write_cross_check(fmu_path: str | Path, out_dir: str | Path | None = None) -
 def write_cross_checks(fmu_paths: list[str | Path], out_dir: str | Path) -> None:
     """:func:`write_cross_check` for every FMU, in a child process (``python -m fmus.cross_check``).
 
-    A host process that has run several pythonfmu 0.7 FMUs through fmpy (each instance freed, its binary
-    unloaded) may crash in the cyclic garbage collector or at shutdown ("corrupted double-linked list",
-    segmentation fault), already before these files existed; the child runs with the cyclic collector
-    disabled (it lives a few seconds) and leaves with ``os._exit`` after writing.
+    Upstream cause (pythonfmu 0.7 with fmpy): a process that has run several pythonfmu FMUs through fmpy (each
+    instance freed, its binary unloaded) may crash in the cyclic garbage collector or at interpreter shutdown
+    ("corrupted double-linked list", segmentation fault).  When pythonfmu FMUs are among ``fmu_paths`` the child
+    runs with the cyclic collector disabled (it lives a few seconds) and leaves with ``os._exit`` after writing;
+    with native FMUs only it exits normally.
     """
     import subprocess
     import sys
@@ -246,11 +247,13 @@ def main(argv: list[str] | None = None) -> int:
     import os
     import sys
 
-    gc.disable()  # see write_cross_checks
     args = sys.argv[1:] if argv is None else argv
     if len(args) < 2:
         print("usage: python -m fmus.cross_check OUT_DIR FMU... | --verify FMU...", file=sys.stderr)
         return 2
+    pythonfmu = any(_is_pythonfmu(f) for f in args[1:])
+    if pythonfmu:
+        gc.disable()  # the pythonfmu 0.7 workaround of write_cross_checks; native FMUs need none
     if args[0] == "--verify":
         print(json.dumps({Path(fmu).stem: verify(fmu) for fmu in args[1:]}))
     else:
@@ -258,7 +261,20 @@ def main(argv: list[str] | None = None) -> int:
             write_cross_check(fmu, args[0])
     sys.stdout.flush()
     sys.stderr.flush()
-    os._exit(0)  # skip the interpreter shutdown (see write_cross_checks)
+    if pythonfmu:
+        os._exit(0)  # skip the interpreter shutdown (see write_cross_checks)
+    return 0
+
+
+def _is_pythonfmu(path: str | Path) -> bool:
+    """True for an FMU made by pythonfmu (its ``resources/slavemodule.txt``)."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return "resources/slavemodule.txt" in zf.namelist()
+    except (OSError, zipfile.BadZipFile):
+        return False
 
 
 __all__ = ["write_cross_checks", "verify", "verify_in_subprocess", "write_cross_check", "cross_check_inputs",

@@ -78,8 +78,10 @@ def test_ca2_never_increases_the_residual_of_ca1(damper_force, arb_request, v):
 def test_ca2_is_optimal_over_the_box(fd, c, v):
     f, r = ca2_arb_forces(fd, c, v, F_MAX)
     best = allocation_residual(fd, c, v, (f, r))
-    for df in (-50.0, 0.0, 50.0):
-        for dr in (-50.0, 0.0, 50.0):
+    # the residual is convex in (f, r): probe near and far, and every corner of the box
+    steps = (-2 * F_MAX, -500.0, -50.0, -1.0, 0.0, 1.0, 50.0, 500.0, 2 * F_MAX)
+    for df in steps:
+        for dr in steps:
             cand = (min(F_MAX, max(-F_MAX, f + df)), min(F_MAX, max(-F_MAX, r + dr)))
             assert best <= allocation_residual(fd, c, v, cand) + 1e-6
 

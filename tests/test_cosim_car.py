@@ -80,11 +80,18 @@ def test_flat_road_run_stays_at_static_equilibrium(built_fmus, tmp_path):
 
 
 def test_jacobi_and_gauss_seidel_agree_to_first_order(built_fmus):
-    gs = _cosim(built_fmus, 1e-3, stop=2.0)
-    ja = _cosim(built_fmus, 1e-3, stop=2.0, algorithm="jacobi")
-    scale = np.max(np.abs(gs["heave"]))
-    diff = np.max(np.abs(gs["heave"] - ja["heave"]))
-    assert 0 < diff < 0.02 * scale
+    """The two algorithms differ by one step of delay on some connections, so their difference shrinks like h:
+    halving the step halves it (error ratio 2 for a first-order method)."""
+    diffs = []
+    for h in (4e-3, 2e-3, 1e-3):
+        gs = _cosim(built_fmus, h, stop=2.0)
+        ja = _cosim(built_fmus, h, stop=2.0, algorithm="jacobi")
+        every = round(4e-3 / h)  # compare at the common points t = 0, 4 ms, 8 ms, ...
+        diffs.append(float(np.max(np.abs(gs["heave"][::every] - ja["heave"][::every]))))
+    scale = float(np.max(np.abs(gs["heave"])))
+    assert 0 < diffs[-1] < 0.02 * scale
+    ratios = [diffs[0] / diffs[1], diffs[1] / diffs[2]]
+    assert all(1.9 < r < 2.1 for r in ratios), ratios  # measured 1.99998 and 1.99999
 
 
 def _controllers():

@@ -128,7 +128,8 @@ def test_invalid_vehicle_parameter_fails_initialisation_with_a_message(built_fmu
     def logger(component, instance, status, category, message):
         messages.append(message.decode() if isinstance(message, bytes) else str(message))
 
-    with pytest.raises(Exception):
+    # pythonfmu turns the slave's exception into fmi2Fatal (it cannot return fmi2Error), which fmpy raises
+    with pytest.raises(fmpy.fmi1.FMICallException, match="fmi2ExitInitializationMode failed"):
         fmpy.simulate_fmu(str(built_fmus / "Vehicle.fmu"), stop_time=0.01, step_size=1e-3,
                           start_values={"mass": -5.0}, logger=logger, debug_logging=True)
     assert any("mass" in m for m in messages), messages

@@ -123,11 +123,13 @@ def test_steady_cornering_understeers_and_jacks_the_body_up():
 
 def test_slowly_increasing_steer_finds_a_and_a_positive_understeer_gradient():
     sis = slowly_increasing_steer(P, V)
-    assert 10.0 < sis.handwheel_a_deg < 60.0
+    assert 22.0 < sis.handwheel_a_deg < 30.0  # measured 26.2 deg (FMVSS 126 S7.6: A at 0.3 g, to 0.1 deg)
     assert sis.road_wheel_a_rad == pytest.approx(math.radians(sis.handwheel_a_deg) / P.handling_steering_ratio)
     assert sis.understeer_gradient_deg_g > 0.0
     lin = SingleTrack.from_vehicle(P).steady_state_steer(0.3 * STANDARD_GRAVITY, V)
-    assert sis.road_wheel_a_rad == pytest.approx(lin, rel=0.2)     # near the linear model at 0.3 g
+    # above the linear single-track model's steer at 0.3 g (the tyres' load sensitivity adds understeer under
+    # lateral load transfer): measured 1.147 times it
+    assert 1.05 < sis.road_wheel_a_rad / lin < 1.25
     assert sis.a_y_m_s2.max() >= 0.5 * STANDARD_GRAVITY
 
 

@@ -60,19 +60,29 @@ def test_generalized_plant_dimensions_and_names(plant):
     assert plant.D[iy, list(plant.input_labels).index("w_ay")] > 0
 
 
-def test_synthesis_gamma_and_closed_loop_norm(plant, artifact):
+def test_gamma_is_the_norm_of_the_sampled_loop_that_runs(plant, artifact):
+    """gamma against an independent closed loop: the run-time (Tustin-discretised) controller matrices of the
+    artifact, rescaled to the generalized plant's units, around the generalized plant discretised by ZOH at the
+    controller's sample time.  The loop is stable and its H-infinity norm lies between gamma / 1.03 (gamma is
+    certified on a 1.03^k grid above the optimum, which no controller beats) and gamma + 1 % (sampling at 1 kHz;
+    measured 82.67 against gamma = 83.82 and the continuous loop's 82.55)."""
+    import control
+
     gamma = artifact.info["gamma"]
-    assert np.isfinite(gamma) and gamma > 0
-    K, gamma2, _ = hinf.hinfsyn(plant, len(MEASURED), len(CONTROL_INPUTS))
-    assert gamma2 == pytest.approx(gamma, rel=1e-6)
-    CL = plant.lft(K)
-    assert np.max(CL.poles().real) < 0
-    norm = hinf.hinf_norm(CL, n_freq=300)  # independent frequency sweep
-    assert norm <= gamma * (1 + 1e-3)
-    assert norm >= 0.5 * gamma  # the bound is reasonably tight
+    assert np.isfinite(gamma) and gamma > 0 and artifact.info["status"] == "optimal"
+    m, w = artifact.matrices, hinf.WEIGHTS
+    to_scaled_y = np.diag(w.noise_levels())              # the inverse of hinf._physical_controller's scalings
+    to_scaled_u = np.eye(len(CONTROL_INPUTS)) / w.force_scale
+    cols = [MEASUREMENTS.index(n) for n in MEASURED]
+    ts = artifact.info["sample_time"]
+    Kd = control.ss(m["Ak"], m["Bk"][:, cols] @ to_scaled_y, to_scaled_u @ m["Ck"],
+                    to_scaled_u @ m["Dk"][:, cols] @ to_scaled_y, ts)
+    loop = control.c2d(plant, ts, method="zoh").lft(Kd)
+    assert np.abs(loop.poles()).max() < 1
+    norm = float(control.norm(loop, p="inf"))
+    assert gamma / 1.03 <= norm <= 1.01 * gamma, (norm, gamma)
     assert artifact.info["closed_loop_max_real_pole"] < 0
-    s = hinf.summary(artifact)
-    assert s["gamma"] == gamma and s["synthesis_time_s"] > 0 and set(s["channel_norms"]) == set(PERF_OUTPUTS)
+    assert set(hinf.summary(artifact)["channel_norms"]) == set(PERF_OUTPUTS)
 
 
 def test_discrete_controller_matches_continuous_at_low_frequency(artifact):
@@ -106,12 +116,19 @@ def test_linear_closed_loop_removes_steady_roll(artifact, params):
 
 
 def test_step_interface(artifact, params):
+    """Six commands inside the actuator limits, at rest and for large random measurements (the law's CA clips)."""
     ctrl = hinf.HinfCaController(artifact, params)
     ctrl.reset()
     u = ctrl.step([0.0] * len(MEASUREMENTS))
     assert len(u) == len(COMMANDS)
-    assert all(params.damper_c_min <= c <= params.damper_c_max for c in u[:4])
-    assert all(abs(f) <= params.arb_force_max for f in u[4:])
+    rng = np.random.default_rng(9)
+    scale = np.array([0.1 if n.startswith(("wheel_z", "heave")) or n in ("roll", "pitch") else 1.0
+                      for n in MEASUREMENTS]) * 5.0  # far beyond any road: m, rad, m/s, rad/s, m/s^2
+    commands = [u] + [ctrl.step(list(rng.normal(0.0, scale))) for _ in range(2000)]
+    for u in commands:
+        assert all(params.damper_c_min <= c <= params.damper_c_max for c in u[:4]), u
+        assert all(abs(f) <= params.arb_force_max for f in u[4:]), u
+    assert np.ptp([u[0] for u in commands]) > 0 and np.ptp([u[4] for u in commands]) > 0  # the law acted
 
 
 def test_short_nonlinear_two_bumps_run(artifact, params):

@@ -224,7 +224,8 @@ def test_closed_loop_with_the_native_controller_agrees_with_pythonfmu(case, clos
     for name in python.dtype.names[1:]:
         ref = np.asarray(python[name], float)
         peak = float(np.max(np.abs(ref)))
-        assert float(np.max(np.abs(np.asarray(native[name], float) - ref))) <= 1e-9 * peak, (case, name)
+        # measured <= 3e-12 of the peak (LPV-H-inf; the others closer): allowed 1e-11
+        assert float(np.max(np.abs(np.asarray(native[name], float) - ref))) <= 1e-11 * peak, (case, name)
 
 
 def test_limit_parameters_stay_settable_and_agree(recorded_inputs, built_fmus, native_fmus):
@@ -408,19 +409,32 @@ def test_the_build_is_deterministic_and_rebuilds_from_sources(native_fmus, tmp_p
     assert np.array_equal(drive(rebuilt_fmu, inputs), drive(native_fmus / "HinfCa.fmu", inputs))
 
 
-def test_cosim_run_with_the_native_controller_matches_the_pythonfmu_run(built_fmus, native_fmus, tmp_path):
+def test_cosim_run_native_matches_the_pythonfmu_run_and_says_which_ran(built_fmus, native_fmus, tmp_path):
+    """``cosim run --native`` (road, vehicle and controller native) against ``--fmu-kind pythonfmu``; metrics.json
+    names the kind of every FMU that ran."""
+    import json
+
     from fmpy.util import read_csv
 
-    fmus = tmp_path / "fmus"  # the pythonfmu FMUs without their manifest: used as they are
-    fmus.mkdir()
-    for f in built_fmus.glob("*.fmu"):
-        (fmus / f.name).symlink_to(f)
     common = [sys.executable, "-m", "cosim", "run", "--scenario", "two-bumps", "--controller", "sh-add",
-              "--fmu-dir", str(fmus), "--stop-time", "1.0"]
-    for out, extra in (("py", []), ("native", ["--native", "--native-dir", str(native_fmus)])):
+              "--stop-time", "1.0"]
+    for out, extra in (("py", ["--fmu-kind", "pythonfmu", "--fmu-dir", str(built_fmus)]),
+                       ("native", ["--native", "--fmu-dir", str(native_fmus)])):
         proc = subprocess.run(common + ["--out", str(tmp_path / out)] + extra, capture_output=True, text=True,
                               cwd=REPO)
         assert proc.returncode == 0, proc.stderr
+        run = json.loads((tmp_path / out / "metrics.json").read_text())["run"]
+        kind = "pythonfmu" if out == "py" else "native"
+        assert run["fmu_kind"] == kind and run["fmus"] == {"road": kind, "vehicle": kind, "controller": kind}
     python, native = read_csv(tmp_path / "py" / "result.csv"), read_csv(tmp_path / "native" / "result.csv")
     for name in python.dtype.names:
         assert np.max(np.abs(native[name] - python[name])) <= 1e-9 * max(float(np.max(np.abs(python[name]))), 1e-300)
+
+
+def test_a_kind_that_contradicts_the_folder_is_refused(built_fmus, tmp_path, capsys):
+    from cosim.cli import main
+
+    code = main(["run", "--scenario", "ramp", "--controller", "passive", "--native", "--fmu-dir", str(built_fmus),
+                 "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 2 and "holds pythonfmu FMUs" in err and err.count("\n") == 1

@@ -201,8 +201,8 @@ def _octave_ratios(n, measured, expected):
 
 @pytest.mark.parametrize("road_class", ISO8608_CLASSES)
 def test_iso8608_psd_matches_the_class_in_every_octave_of_the_band(road_class):
-    # Welch over a 4 km profile, averaged over three seeds: within ±30 % of G_d(n) on the log-average per octave
-    # (measured: within about ±4 %), on both tracks.
+    # Welch over a 4 km profile, averaged over three seeds: within ±10 % of G_d(n) on the log-average per octave
+    # (measured: within ±5.8 % for every class, the same seeds giving the same relative spectrum), on both tracks.
     for track in (0, 1):
         estimates = []
         for seed in (11, 12, 13):
@@ -212,10 +212,10 @@ def test_iso8608_psd_matches_the_class_in_every_octave_of_the_band(road_class):
             estimates.append(psd)
         n, measured = n[1:], np.mean(estimates, axis=0)[1:]                 # n > 0
         ratios = _octave_ratios(n, measured, spec.psd(n))
-        assert np.all((ratios > 0.7) & (ratios < 1.3)), (road_class, track, ratios)
+        assert np.all((ratios > 0.9) & (ratios < 1.1)), (road_class, track, ratios)
     # and the variance is ∫ G_d dn over the band: G_d(n0) n0² (1/n_min - 1/n_max)
     expected_var = spec.gd_n0 * 0.1 ** 2 * (1 / 0.01 - 1 / 10.0)
-    assert np.var(z) == pytest.approx(expected_var, rel=0.1)
+    assert np.var(z) == pytest.approx(expected_var, rel=0.05)  # measured 1.026 times it
 
 
 def test_iso8608_classes_double_the_rms_and_quadruple_the_psd():

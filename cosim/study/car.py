@@ -5,6 +5,7 @@ co-simulation FMU.  The controllers and their FMU names come from the catalogue 
 """
 from __future__ import annotations
 
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,6 +35,15 @@ def fmu_file(fmu_dir: str | Path, model_identifier: str) -> Path:
     return Path(fmu_dir) / f"{model_identifier}.fmu"
 
 
+def fmu_kind(path: Path) -> str:
+    """``pythonfmu`` for an FMU made with pythonfmu (it has ``resources/slavemodule.txt``), else ``native``."""
+    try:
+        with zipfile.ZipFile(path) as zf:
+            return "pythonfmu" if "resources/slavemodule.txt" in zf.namelist() else "native"
+    except (OSError, zipfile.BadZipFile):
+        return "unknown"
+
+
 @dataclass(frozen=True)
 class CarFmus:
     """The FMU files of one car system: road, vehicle and controller, and which kind each is."""
@@ -48,6 +58,10 @@ class CarFmus:
         ident = catalogue_entry(controller).model_identifier
         return cls(fmu_file(fmu_dir, ROAD_FMU), fmu_file(fmu_dir, VEHICLE_FMU),
                    fmu_file(controller_dir if controller_dir is not None else fmu_dir, ident))
+
+    def kinds(self) -> dict[str, str]:
+        """The kind of each FMU (``native`` or ``pythonfmu``), by component name."""
+        return {"road": fmu_kind(self.road), "vehicle": fmu_kind(self.vehicle), "controller": fmu_kind(self.controller)}
 
     def missing(self) -> list[Path]:
         """The files that do not exist."""

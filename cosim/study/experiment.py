@@ -67,6 +67,9 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
             wall_time_s=wall, partial=outcome.partial, lateral=spec.source.scenario.lateral)
     else:
         metrics = _empty_metrics(spec, wall)
+    kinds = spec.fmus.kinds()
+    metrics["run"]["fmus"] = kinds
+    metrics["run"]["fmu_kind"] = kinds["vehicle"] if len(set(kinds.values())) == 1 else "mixed"
     if outcome.error:
         metrics["run"]["error"] = outcome.error
     record = RunRecord(spec.scenario_name, spec.controller.name, result, metrics, outcome.error)
