@@ -204,7 +204,9 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from .master.results import write_json
     from .study.record import RunRecord
+    from .master.results import to_json
     from .study.report import comparison_json, write_comparison_report
+    from .study.report.readme import table_from_comparison
     from .study.spec import controller_names, load_scenario_source
 
     sources = [load_scenario_source(s) for s in (args.scenario or _builtin_names())]
@@ -227,6 +229,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     summary = comparison_json(records)
     summary["designs"] = designs
     write_json(out / "comparison.json", summary)
+    (out / "readme_table.md").write_text(table_from_comparison(to_json(summary)))
     notes = [f"Run failed (partial): {f}" for f in failed] + [_design_note(n, d) for n, d in designs.items()]
     report = write_comparison_report(records, out, notes=notes)
     print(f"report: {report}")

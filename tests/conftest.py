@@ -75,19 +75,24 @@ def cosim_test_fmus(tmp_path_factory) -> dict[str, Path]:
 
 @pytest.fixture(scope="session")
 def built_fmus(tmp_path_factory) -> Path:
-    """The project's FMUs (vehicle, road, every controller), built once per test session.
+    """The project's pythonfmu FMUs (vehicle, road, every controller), built once per test session by
+    ``cosim build``.
 
     Designed controllers take their artifacts from controllers/designs (shipped) or the build/synthesis cache.
     """
-    from fmus.build import build_all
-
-    return _shared_once(tmp_path_factory, "fmus", lambda folder: build_all(folder))
+    return _shared_once(tmp_path_factory, "fmus", lambda folder: _cosim_build(folder))
 
 
 @pytest.fixture(scope="session")
 def native_fmus(tmp_path_factory) -> Path:
-    """Every native controller FMU (with cross-check files), built once per test session."""
+    """Every native FMU (vehicle, road, controllers, with cross-check files), built once per test session by
+    ``cosim build --native``."""
     require_compiler()
-    from fmus.native import build_native_all
+    return _shared_once(tmp_path_factory, "native", lambda folder: _cosim_build(folder, "--native"))
 
-    return _shared_once(tmp_path_factory, "native", lambda folder: build_native_all(folder))
+
+def _cosim_build(folder: Path, *options: str) -> None:
+    """``cosim build [--native] --out folder``, as a user builds (the CLI path is tested on the way)."""
+    from cosim.cli import main
+
+    assert main(["build", *options, "--out", str(folder)]) == 0

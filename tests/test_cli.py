@@ -44,13 +44,28 @@ def test_list_names_scenarios_and_controllers(capsys):
         assert name in out
 
 
-@pytest.mark.fmu
-def test_build_writes_all_fmus(capsys, tmp_path):
-    code, out, _ = _cosim(capsys, "build", "--out", tmp_path / "fmus")
-    assert code == 0
+def test_cosim_build_wrote_every_fmu_and_its_manifest(built_fmus, native_fmus):
+    """The session's FMUs were built by ``cosim build`` and ``cosim build --native`` (tests/conftest.py)."""
     from cosim.study.car import ALL_FMUS
 
-    assert {p.name for p in (tmp_path / "fmus").glob("*.fmu")} == {f"{n}.fmu" for n in ALL_FMUS}
+    for folder, native in ((built_fmus, False), (native_fmus, True)):
+        assert {p.name for p in folder.glob("*.fmu")} == {f"{n}.fmu" for n in ALL_FMUS}
+        assert json.loads((folder / "manifest.json").read_text()).get("native", False) is native
+
+
+@pytest.mark.fmu
+def test_run_builds_the_fmus_a_folder_lacks(capsys, tmp_path):
+    folder = tmp_path / "new"
+    code, _, err = _cosim(capsys, "run", "--scenario", "ramp", "--controller", "skyhook", "--fmu-kind", "pythonfmu",
+                          "--fmu-dir", folder, "--stop-time", "0.2", "--out", tmp_path / "run")
+    assert code == 0, err
+    assert (folder / "Skyhook.fmu").is_file() and (folder / "Vehicle.fmu").is_file()
+    assert json.loads((tmp_path / "run" / "metrics.json").read_text())["run"]["fmu_kind"] == "pythonfmu"
+
+
+def test_validate_native_from_the_command_line(capsys, native_fmus):
+    code, out, _ = _cosim(capsys, "validate", "--native", "--fmu-dir", native_fmus)
+    assert code == 0 and out.count(": ok") == len(list(native_fmus.glob("*.fmu"))) == 10
 
 
 def test_run_writes_result_metrics_and_figures(capsys, tmp_path, built_fmus):

@@ -89,7 +89,7 @@ def test_vehicle_excitation_has_the_bump_and_varying_commands(built_fmus):
 class _Run:
     """One FMU2Slave instance fed with the rows of its cross-check input file."""
 
-    def __init__(self, path, name):
+    def __init__(self, path, name, start: dict[str, float] | None = None):
         md = fmpy.read_model_description(str(path))
         assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
         self.unzip = fmpy.extract(str(path))
@@ -100,6 +100,9 @@ class _Run:
         inputs = read_csv(path.parent / f"{name}_in.csv")
         self.rows = [list(row)[1:] for row in inputs.tolist()]
         self.slave.instantiate()
+        vrs = {v.name: v.valueReference for v in md.modelVariables}
+        for key, value in (start or {}).items():
+            self.slave.setReal([vrs[key]], [value])
         self.slave.setupExperiment(startTime=0.0)
         self.slave.enterInitializationMode()
         self.slave.exitInitializationMode()
@@ -190,3 +193,50 @@ def state_to_another_instance(folder: str, name: str) -> dict:
 @pytest.mark.parametrize("name", ["Vehicle", "Road", DESIGNED[0]])
 def test_fmus_with_state_still_validate_with_zero_problems(built_fmus, name):
     assert validate_fmu(str(built_fmus / f"{name}.fmu")) == []
+
+
+@pytest.mark.parametrize("name", FMU_NAMES)
+def test_can_handle_variable_communication_step_size_is_honoured(built_fmus, name):
+    """An FMU that declares it steps with any step does (the Vehicle: two 0.5 ms steps land where one 1 ms step
+    with max_step 0.5 ms does, bit for bit); a sampled controller, which declares it cannot, refuses a step other
+    than its design sample time with a logged error and keeps its outputs."""
+    md = fmpy.read_model_description(str(built_fmus / f"{name}.fmu"))
+    result = _in_child("variable_steps", str(built_fmus), name)
+    if md.coSimulation.canHandleVariableCommunicationStepSize:
+        assert result["accepted"], result
+        if name == "Vehicle":
+            assert result["halves_equal_whole"], result
+    else:
+        assert not result["accepted"] and result["outputs_kept"], result
+
+
+def variable_steps(folder: str, name: str) -> dict:
+    """Steps of 1 ms, then 0.5 ms twice (and, for the Vehicle, the same in a second instance with one 1 ms step)."""
+    from fmpy.fmi1 import FMICallException
+
+    path = Path(folder) / f"{name}.fmu"
+    start = {"max_step": STEP_SIZE / 2} if name == "Vehicle" else None
+    run = _Run(path, name, start)
+    try:
+        run.run(0, 200)
+        before = run.slave.getReal(run.out_vr)
+        try:
+            t = 200 * STEP_SIZE
+            run.slave.doStep(currentCommunicationPoint=t, communicationStepSize=STEP_SIZE / 2)
+            run.slave.doStep(currentCommunicationPoint=t + STEP_SIZE / 2, communicationStepSize=STEP_SIZE / 2)
+            accepted = True
+        except FMICallException:
+            accepted = False
+        out = {"accepted": accepted, "outputs_kept": run.slave.getReal(run.out_vr) == before}
+        if name == "Vehicle" and accepted:
+            halves = run.slave.getReal(run.out_vr)
+            whole = _Run(path, name, start)
+            try:
+                whole.run(0, 200)
+                whole.slave.doStep(currentCommunicationPoint=t, communicationStepSize=STEP_SIZE)
+                out["halves_equal_whole"] = whole.slave.getReal(whole.out_vr) == halves
+            finally:
+                whole.close()
+        return out
+    finally:
+        run.close()

@@ -1,6 +1,8 @@
 """Designed controllers: shipped artifacts match the current design inputs, the cache works, synthesize CLI."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -50,3 +52,40 @@ def test_synthesize_unknown_controller_is_one_line(capsys):
     assert main(["synthesize", "--controller", "nope"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "nope" in err
+
+
+@pytest.mark.parametrize("name", sorted(designed()))
+def test_the_design_hash_ignores_the_handling_data_but_not_the_ride_parameters(name):
+    """README: the artifact's name hashes the ride parameters, not the [handling] section the designs never read."""
+    p = load_params()
+    base = inputs_hash(design_inputs(name, p))
+    assert inputs_hash(design_inputs(name, p.replace(handling_mu=0.7, handling_steering_ratio=14.0))) == base
+    assert inputs_hash(design_inputs(name, p.replace(mass=p.mass * 1.01))) != base
+    assert inputs_hash(design_inputs(name, p.replace(damper_c_max=p.damper_c_max + 1.0))) != base
+
+
+@pytest.mark.fmu
+def test_a_controller_fmu_never_synthesises_at_instantiate(built_fmus, tmp_path):
+    """The FMU builds its law from the artifact it carries: with every design function replaced by one that fails,
+    instantiating and stepping the designed controller FMUs still works (in a child process)."""
+    import subprocess
+    import sys
+
+    code = f"""
+import controllers.hinf, controllers.lpv, controllers.lqr
+def refuse(*args, **kwargs):
+    raise RuntimeError("synthesis at instantiate")
+for module in (controllers.hinf, controllers.lpv, controllers.lqr):
+    module.design = refuse
+import controllers.registry
+controllers.registry.cached_design = refuse
+from cosim.master.execution import simulate_system
+from cosim.master.system import Component, System
+for ident in ("LqrCa", "HinfCa", "LpvHinf"):
+    run = simulate_system(System([Component("c", r"{built_fmus}/" + ident + ".fmu")]), stop_time=0.01)
+    assert not run.partial, run.error
+print("ok")
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=Path(__file__).resolve().parents[1])
+    assert proc.stdout.strip().endswith("ok"), proc.stderr[-2000:]
