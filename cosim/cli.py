@@ -202,9 +202,8 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from .master.results import write_json
+    from .master.results import to_json, write_json
     from .study.record import RunRecord
-    from .master.results import to_json
     from .study.report import comparison_json, write_comparison_report
     from .study.report.readme import table_from_comparison
     from .study.spec import controller_names, load_scenario_source

@@ -8,7 +8,6 @@ from __future__ import annotations
 from typing import Mapping
 
 from controllers.catalogue import designed
-
 from cosim.study import thesis_reference as ref
 from cosim.study.metrics import improvement_percent
 
