@@ -187,12 +187,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--native", action="store_true",
                         help="build the native (C, Python-free) controller FMUs instead (fmus.native; default "
                              "folder build/native)")
+    parser.add_argument("--fmi-version", choices=["2", "3", "both"], default="2",
+                        help="with --native: FMI 2.0 (default), the FMI 3.0 twins (default folder build/native3), "
+                             "or both")
     args = parser.parse_args(argv)
     if args.native:
         from fmus.native.__main__ import main as native_main
 
-        out = args.out if args.out != "build/fmus" else "build/native"
-        return native_main(["--out", out, "--cache-dir", args.cache_dir] + (["--if-stale"] if args.if_stale else []))
+        out = ["--out", args.out] if args.out != "build/fmus" else []
+        return native_main(out + ["--cache-dir", args.cache_dir, "--fmi-version", args.fmi_version]
+                           + (["--if-stale"] if args.if_stale else []))
+    if args.fmi_version != "2":
+        parser.error("--fmi-version applies to --native (the pythonfmu FMUs are FMI 2.0)")
     if args.if_stale and is_up_to_date(args.out):
         paths = [fmu_path(args.out, spec) for spec in FMUS]
     else:

@@ -9,6 +9,8 @@
 * ``_ref.csv``: every output, from ``fmpy.simulate_fmu(fmu, input=<_in.csv>, output_interval=StepSize)``.
 * ``_ref.opt``: ``StartTime, StopTime, StepSize, RelTol``.  A re-simulation reproduces the reference when every
   output ``y`` satisfies ``|y - y_ref| <= RelTol * max(range(y_ref), 1) `` at every sample (:func:`deviation`).
+
+FMI 2.0 and FMI 3.0 FMUs alike (fmpy simulates both; the inputs are the FMU's ``causality="input"`` variables).
 """
 from __future__ import annotations
 
@@ -33,7 +35,7 @@ README = """# {name}: FMI cross-check files
 
 | file | what |
 |---|---|
-| `{name}.fmu` | the FMU (FMI 2.0 co-simulation) |
+| `{name}.fmu` | the FMU (FMI {fmi_version} co-simulation) |
 | `{name}_in.csv` | input signals, one row per communication step (header `time,<inputs...>`; {inputs}) |
 | `{name}_ref.csv` | outputs of `fmpy.simulate_fmu({name}.fmu, input=<{name}_in.csv>, output_interval=StepSize)` |
 | `{name}_ref.opt` | `StartTime`, `StopTime`, `StepSize`, `RelTol` of that simulation |
@@ -183,8 +185,9 @@ def write_cross_check(fmu_path: str | Path, out_dir: str | Path | None = None) -
     else:
         what = "every input at its start value"
     readme = out_dir / f"{name}_ReadMe.md"
+    fmi_version = fmpy.read_model_description(str(fmu_path)).fmiVersion  # "2.0" or "3.0" (the native twins)
     readme.write_text(README.format(name=name, inputs=f"{n_inputs} inputs" if n_inputs else "time only",
-                                    what=what, rel_tol=REL_TOL))
+                                    what=what, rel_tol=REL_TOL, fmi_version=fmi_version))
     return [in_csv, ref_csv, opt, readme]
 
 

@@ -1,4 +1,4 @@
-"""Package a generated controller law as a native FMI 2.0 co-simulation FMU.
+"""Package a generated controller law as a native FMI 2.0 co-simulation FMU (or its FMI 3.0 twin).
 
 ``<ModelIdentifier>.fmu`` holds
 
@@ -10,6 +10,9 @@
   and ``buildDescription.xml`` (FMI 2.0.4 / 3.0 schema), so the binary can be rebuilt for another platform.
 
 The archive is deterministic: sorted entries, fixed timestamps, a GUID derived from the sources.
+
+``fmi_version=3`` builds the FMI 3.0 twin instead: the same FMI 2.0 sources wrapped by ``templates/fmi3_glue.c``
+with a translated modelDescription (:mod:`fmus.native.fmi3`), default folder ``build/native3``.
 """
 from __future__ import annotations
 
@@ -37,7 +40,10 @@ CFLAGS = ["-std=c99", "-O2", "-fPIC", "-shared", "-Wall", "-Wextra", "-Werror", 
           "-fvisibility=hidden"]
 SOURCE_FILES = ("fmi2_glue.c", "law.c")
 PLATFORM = "linux64"
+PLATFORM3 = "x86_64-linux"  # the FMI 3.0 platform tuple
 DEFAULT_OUT = Path("build") / "native"
+DEFAULT_OUT3 = Path("build") / "native3"  # the FMI 3.0 twins (same file names)
+FMI_VERSIONS = (2, 3)
 MANIFEST = "manifest.json"
 LOG_CATEGORIES = (("logStatusWarning", "Log messages with fmi2Warning status."),
                   ("logStatusError", "Log messages with fmi2Error status."),
@@ -146,10 +152,11 @@ def write_sources(law: GeneratedLaw, params: VehicleParams, dest: Path) -> tuple
     return guid, files
 
 
-def compile_binary(sources: Path, binary: Path, *, cc: str | None = None) -> None:
-    """Compile ``sources/`` into the shared library ``binary`` (warnings are errors)."""
+def compile_binary(sources: Path, binary: Path, *, cc: str | None = None,
+                   source_files: tuple[str, ...] = SOURCE_FILES) -> None:
+    """Compile ``source_files`` of ``sources/`` into the shared library ``binary`` (warnings are errors)."""
     binary.parent.mkdir(parents=True, exist_ok=True)
-    command = [cc or find_compiler(), *CFLAGS, f"-I{sources}", *(str(sources / f) for f in SOURCE_FILES),
+    command = [cc or find_compiler(), *CFLAGS, f"-I{sources}", *(str(sources / f) for f in source_files),
                "-o", str(binary)]
     proc = subprocess.run(command, capture_output=True, text=True)
     if proc.returncode != 0:
@@ -178,7 +185,7 @@ def law_for(controller: str, params: VehicleParams, cache_dir: str | Path) -> Ge
 
 
 def build_native_fmu(controller: str, out_dir: str | Path, *, cache_dir: str | Path = Path("build") / "synthesis",
-                     params: VehicleParams | None = None, cc: str | None = None) -> Path:
+                     params: VehicleParams | None = None, cc: str | None = None, fmi_version: int = 2) -> Path:
     """Generate, compile and package the native FMU of one controller; return ``out_dir/<Id>.fmu``.
 
     Parameters
@@ -194,7 +201,10 @@ def build_native_fmu(controller: str, out_dir: str | Path, *, cache_dir: str | P
         Vehicle parameters (default: ``plant/vehicle.toml``).
     cc
         C compiler (default: ``cc`` or ``gcc`` on PATH).
+    fmi_version
+        2 (default) or 3: the FMI 3.0 twin, the same C law wrapped by ``templates/fmi3_glue.c``.
     """
+    _check_version(fmi_version)
     params = params or load_params()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -202,26 +212,37 @@ def build_native_fmu(controller: str, out_dir: str | Path, *, cache_dir: str | P
     with tempfile.TemporaryDirectory(prefix="native_fmu_") as tmp:
         work = Path(tmp)
         _, files = write_sources(law, params, work)
-        binary = work / "binaries" / PLATFORM / f"{law.model_identifier}.so"
-        compile_binary(work / "sources", binary, cc=cc)
-        files[f"binaries/{PLATFORM}/{binary.name}"] = binary.read_bytes()
+        source_files = SOURCE_FILES
+        if fmi_version == 3:  # ---- FMI 3.0 twin: the FMI 2.0 sources wrapped (fmus.native.fmi3) ----
+            files, source_files = _fmi3_twin(files, law.model_identifier, work)
+        platform = PLATFORM3 if fmi_version == 3 else PLATFORM
+        binary = work / "binaries" / platform / f"{law.model_identifier}.so"
+        compile_binary(work / "sources", binary, cc=cc, source_files=source_files)
+        files[f"binaries/{platform}/{binary.name}"] = binary.read_bytes()
         dest = out_dir / f"{law.model_identifier}.fmu"
         _zip(dest, files)
     return dest
 
 
-def build_native_all(out_dir: str | Path = DEFAULT_OUT, *, cache_dir: str | Path = Path("build") / "synthesis",
-                     cross_check: bool = True) -> list[Path]:
-    """Build the native FMU of every controller into ``out_dir`` (plus cross-check files and a manifest)."""
+def build_native_all(out_dir: str | Path | None = None, *, cache_dir: str | Path = Path("build") / "synthesis",
+                     cross_check: bool = True, fmi_version: int = 2) -> list[Path]:
+    """Build the native FMU of every controller into ``out_dir`` (plus cross-check files and a manifest).
+
+    ``out_dir`` defaults to ``build/native`` (FMI 2.0) or ``build/native3`` (``fmi_version=3``).
+    """
     from fmus.build import sources_digest
     from fmus.cross_check import write_cross_checks
 
+    _check_version(fmi_version)
+    out_dir = default_out(fmi_version) if out_dir is None else out_dir
     params = load_params()
-    paths = [build_native_fmu(name, out_dir, cache_dir=cache_dir, params=params) for name in controllers()]
+    paths = [build_native_fmu(name, out_dir, cache_dir=cache_dir, params=params, fmi_version=fmi_version)
+             for name in controllers()]
     if cross_check:
         write_cross_checks(paths, out_dir)  # <Name>_in.csv, _ref.csv, _ref.opt, _ReadMe.md next to each FMU
     (Path(out_dir) / MANIFEST).write_text(json.dumps(
-        {"sources_digest": sources_digest(), "native": True, "fmus": [p.name for p in paths]}, indent=2) + "\n")
+        {"sources_digest": sources_digest(), "native": True, "fmi_version": fmi_version,
+         "fmus": [p.name for p in paths]}, indent=2) + "\n")
     return paths
 
 
@@ -230,16 +251,43 @@ def native_paths(out_dir: str | Path) -> list[Path]:
     return [Path(out_dir) / f"{CONTROLLERS[name].model_identifier}.fmu" for name in controllers()]
 
 
-def is_up_to_date(out_dir: str | Path) -> bool:
-    """True when ``out_dir`` holds every native FMU, built from the current sources."""
+def is_up_to_date(out_dir: str | Path, fmi_version: int = 2) -> bool:
+    """True when ``out_dir`` holds every native FMU of that FMI version, built from the current sources."""
     from fmus.build import sources_digest
 
     try:
         manifest = json.loads((Path(out_dir) / MANIFEST).read_text())
     except (OSError, ValueError):
         return False
-    return manifest.get("sources_digest") == sources_digest() and all(p.is_file() for p in native_paths(out_dir))
+    return (manifest.get("sources_digest") == sources_digest() and manifest.get("fmi_version", 2) == fmi_version
+            and all(p.is_file() for p in native_paths(out_dir)))
+
+
+# ---- FMI 3.0 twins (fmus.native.fmi3): the only FMI-3-specific part of the packaging ----------------------
+def default_out(fmi_version: int = 2) -> Path:
+    """The default folder of the native FMUs of an FMI version: ``build/native`` or ``build/native3``."""
+    return DEFAULT_OUT3 if fmi_version == 3 else DEFAULT_OUT
+
+
+def _check_version(fmi_version: int) -> None:
+    if fmi_version not in FMI_VERSIONS:
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+
+
+def _fmi3_twin(files: dict[str, bytes], model_identifier: str, work: Path) -> tuple[dict[str, bytes], tuple[str, ...]]:
+    """Turn the FMI 2.0 file set (written in ``work``) into its FMI 3.0 twin's; return it and the sources to
+    compile."""
+    from .fmi3 import fmi3_files, fmi3_source_files
+
+    twin = fmi3_files(files, model_identifier, wrapped_sources=SOURCE_FILES, wrapped_glue="fmi2_glue.c",
+                      headers_dir=fmi_headers_dir())
+    for name, data in twin.items():
+        path = work / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
+    return twin, fmi3_source_files(SOURCE_FILES, "fmi2_glue.c")
 
 
 __all__ = ["build_native_fmu", "build_native_all", "native_paths", "is_up_to_date", "model_description",
-           "build_description", "compile_binary", "write_sources", "law_for", "CFLAGS", "DEFAULT_OUT"]
+           "build_description", "compile_binary", "write_sources", "law_for", "default_out", "CFLAGS",
+           "DEFAULT_OUT", "DEFAULT_OUT3", "FMI_VERSIONS"]
