@@ -17,6 +17,7 @@ from typing import Sequence
 
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 DEFAULT_NATIVE_DIR = Path("build") / "native"  # native (C, Python-free) controller FMUs, fmus.native
+DEFAULT_NATIVE3_DIR = Path("build") / "native3"  # their FMI 3.0 twins (same file names)
 DEFAULT_CACHE_DIR = Path("build") / "synthesis"
 
 
@@ -79,9 +80,19 @@ def build_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: 
     return [Path(line) for line in proc.stdout.split()]
 
 
-def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False) -> list[Path]:
-    """Build the native (C) controller FMUs into ``out_dir`` in a subprocess (``python -m fmus.build --native``)."""
-    command = [sys.executable, "-m", "fmus.build", "--native", "--out", str(out_dir), "--cache-dir", str(cache_dir)]
+def native_dir(args: argparse.Namespace) -> Path:
+    """``--native-dir``, by default ``build/native`` (FMI 2.0) or ``build/native3`` (``--fmi-version 3``)."""
+    if getattr(args, "native_dir", None):
+        return Path(args.native_dir)
+    return DEFAULT_NATIVE3_DIR if getattr(args, "fmi_version", "2") == "3" else DEFAULT_NATIVE_DIR
+
+
+def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False,
+                      fmi_version: str = "2") -> list[Path]:
+    """Build the native (C) controller FMUs into ``out_dir`` in a subprocess (``python -m fmus.build --native``);
+    ``fmi_version`` "2", "3" (the FMI 3.0 twins) or "both" (the twins in ``out_dir/fmi3``)."""
+    command = [sys.executable, "-m", "fmus.build", "--native", "--out", str(out_dir), "--cache-dir", str(cache_dir),
+               "--fmi-version", fmi_version]
     proc = subprocess.run(command + (["--if-stale"] if if_stale else []), capture_output=True, text=True)
     if proc.returncode != 0:
         last = (proc.stderr.strip().splitlines() or ["unknown error"])[-1]
@@ -118,7 +129,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     if args.native:
-        paths = build_native_fmus(Path(args.out or DEFAULT_NATIVE_DIR), Path(args.cache_dir))
+        out = Path(args.out) if args.out else (DEFAULT_NATIVE3_DIR if args.fmi_version == "3" else DEFAULT_NATIVE_DIR)
+        paths = build_native_fmus(out, Path(args.cache_dir), fmi_version=args.fmi_version)
+    elif args.fmi_version != "2":
+        raise UsageError("--fmi-version applies to --native (the pythonfmu FMUs are FMI 2.0)")
     else:
         paths = build_fmus(Path(args.out or DEFAULT_FMU_DIR), Path(args.cache_dir))
     for path in paths:
@@ -134,9 +148,9 @@ def _car_fmus(args: argparse.Namespace, controller: str):
     fmu_dir = Path(args.fmu_dir)
     if not getattr(args, "native", False):
         return CarFmus.in_folder(fmu_dir, controller)
-    native_dir = Path(args.native_dir)
-    build_native_fmus(native_dir, if_stale=True)
-    fmus = CarFmus.in_folder(fmu_dir, controller, controller_dir=native_dir)
+    folder = native_dir(args)
+    build_native_fmus(folder, if_stale=True, fmi_version=args.fmi_version)
+    fmus = CarFmus.in_folder(fmu_dir, controller, controller_dir=folder)
     if fmus.missing():
         raise UsageError(f"no native FMU {fmus.controller} for controller '{controller}'")
     return fmus
@@ -174,11 +188,13 @@ def cmd_run(args: argparse.Namespace) -> int:
         return cmd_run_ssp(args)
     if args.scenario is None or args.controller is None:
         raise UsageError("give --scenario and --controller (or --ssp FILE.ssp)")
+    if args.fmi_version != "2" and not args.native:
+        raise UsageError("--fmi-version 3 applies to --native (the controller's FMI 3.0 twin)")
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
     ensure_fmus(Path(args.fmu_dir), [args.controller])
     spec = _spec(args, source, args.controller)
-    label = f"{source.name}/{args.controller}" + (" (native)" if args.native else "")
+    label = f"{source.name}/{args.controller}" + (f" (native, FMI {args.fmi_version}.0)" if args.native else "")
     record = _run(spec, Path(args.out), label)
     m = record.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
@@ -392,10 +408,11 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    folder = Path(args.native_dir) if args.native else Path(args.fmu_dir)
+    folder = native_dir(args) if args.native else Path(args.fmu_dir)
     files = [Path(f) for f in args.fmus] or sorted(folder.glob("*.fmu"))
     if not files:
-        build = "cosim build --native" if args.native else "cosim build"
+        build = ("cosim build --native" + (" --fmi-version 3" if args.fmi_version == "3" else "") if args.native
+                 else "cosim build")
         raise UsageError(f"no FMUs given and none found in {folder} (run '{build}' first)")
     bad = 0
     for f in files:
@@ -405,11 +422,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
             problems = validate_fmu(str(f))
         except Exception as exc:  # a broken archive is a problem of that FMU, not a crash
             problems = [f"cannot be read: {exc}"]
-        print(f"{f}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
+        version = _fmi_version_of(f)
+        verdict = "ok" if not problems else f"{len(problems)} problem(s)"
+        print(f"{f}: {verdict}" + (f" (FMI {version})" if version else ""))
         for p in problems:
             print(f"  - {p}")
         bad += bool(problems)
     return 1 if bad else 0
+
+
+def _fmi_version_of(fmu: Path) -> str | None:
+    """The fmiVersion of an FMU's modelDescription, None if it cannot be read."""
+    try:
+        from fmpy import read_model_description
+
+        return str(read_model_description(str(fmu), validate=False).fmiVersion)
+    except Exception:  # noqa: BLE001 -- validation reports the problem
+        return None
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -425,6 +454,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default build/fmus; with --native build/native)")
     p.add_argument("--native", action="store_true",
                    help="build the native (C, Python-free) controller FMUs instead, with the system C compiler")
+    p.add_argument("--fmi-version", choices=["2", "3", "both"], default="2",
+                   help="with --native: FMI 2.0 (default, build/native), the FMI 3.0 twins (build/native3), or both "
+                        "(the twins in OUT/fmi3)")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache (default build/synthesis)")
     p.set_defaults(func=cmd_build)
 
@@ -444,7 +476,10 @@ def make_parser() -> argparse.ArgumentParser:
     run_options(p)
     p.add_argument("--native", action="store_true",
                    help="use the controller's native (C) FMU from --native-dir (built if missing or stale)")
-    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR), help="folder of the native controller FMUs")
+    p.add_argument("--fmi-version", choices=["2", "3"], default="2",
+                   help="with --native: the FMI 2.0 FMU (default) or its FMI 3.0 twin")
+    p.add_argument("--native-dir", default=None,
+                   help="folder of the native controller FMUs (default build/native; FMI 3.0: build/native3)")
     p.add_argument("--ssp", default=None, metavar="FILE.ssp",
                    help="run this SSP 1.0 system instead (step and stop time from the archive unless given); "
                         "writes OUT/result.csv with component.variable columns")
@@ -487,7 +522,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("fmus", nargs="*", help="FMU files (default: every FMU in --fmu-dir, or --native-dir with --native)")
     p.add_argument("--fmu-dir", default=str(DEFAULT_FMU_DIR))
     p.add_argument("--native", action="store_true", help="validate the native controller FMUs of --native-dir")
-    p.add_argument("--native-dir", default=str(DEFAULT_NATIVE_DIR))
+    p.add_argument("--fmi-version", choices=["2", "3"], default="2",
+                   help="with --native: the FMI 2.0 FMUs (default) or the FMI 3.0 twins (default folder build/native3)")
+    p.add_argument("--native-dir", default=None)
     p.set_defaults(func=cmd_validate)
     return parser
 

@@ -18,6 +18,8 @@ __all__ = ["CosimError", "ConfigurationError", "SimulationError", "format_time",
 
 #: FMI 2.0 status codes by value.
 FMI2_STATUS_NAMES = ("fmi2OK", "fmi2Warning", "fmi2Discard", "fmi2Error", "fmi2Fatal", "fmi2Pending")
+#: FMI 3.0 status codes by value.
+FMI3_STATUS_NAMES = ("fmi3OK", "fmi3Warning", "fmi3Discard", "fmi3Error", "fmi3Fatal")
 
 
 def one_line(text: str, max_length: int = 300) -> str:
@@ -64,7 +66,7 @@ class SimulationError(CosimError):
     component : str
         Name of the component (FMU instance) in the system.
     call : str
-        The FMI function, e.g. ``"fmi2DoStep"``.
+        The FMI function, e.g. ``"fmi2DoStep"`` or ``"fmi3DoStep"``.
     time : float or None
         Simulation time of the call (the communication point for
         ``fmi2DoStep``); None before the experiment is set up.
@@ -97,11 +99,12 @@ class SimulationError(CosimError):
 
     @property
     def status_name(self) -> str | None:
-        """The status as its FMI name (``"fmi2Error"``), or None."""
+        """The status as its FMI name (``"fmi2Error"``; ``"fmi3Error"`` for an FMI 3.0 call), or None."""
         if self.status is None:
             return None
-        if 0 <= self.status < len(FMI2_STATUS_NAMES):
-            return FMI2_STATUS_NAMES[self.status]
+        names = FMI3_STATUS_NAMES if self.call.startswith("fmi3") else FMI2_STATUS_NAMES
+        if 0 <= self.status < len(names):
+            return names[self.status]
         return f"illegal status {self.status}"
 
     def _line(self) -> str:

@@ -346,7 +346,7 @@ class Execution:
             progress(self.time_of(n), self.stop_time)
 
     def _close_all(self) -> None:
-        # after fmi2Fatal no function of any instance of that FMU may be called (FMI 2.0, 2.1.3)
+        # after Fatal no function of any instance of that FMU may be called (FMI 2.0 2.1.3, FMI 3.0 2.2.3)
         dead = {sim.fmu_path.resolve() for sim in self.simulators.values() if sim.fatal}
         for sim in self.simulators.values():
             if sim.fmu_path.resolve() in dead:

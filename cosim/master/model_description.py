@@ -1,7 +1,12 @@
-"""What a modelDescription says: the variables of an FMI 2.0 co-simulation FMU, read once, and typed values.
+"""What a modelDescription says: the variables of an FMI 2.0 or 3.0 co-simulation FMU, read once, and typed values.
 
-FMPy's ``read_model_description`` does the parsing; this module checks what the master relies on (FMI 2.0,
-a CoSimulation interface), maps names to :class:`VariableInfo` and converts start values to the FMI types.
+FMPy's ``read_model_description`` does the parsing; this module checks what the master relies on (FMI 2.0 or
+3.0, a CoSimulation interface, and for FMI 3.0 none of the features in :func:`check_fmi3_support`), maps names
+to :class:`VariableInfo` and converts start values to the FMI types.
+
+The master speaks one vocabulary of types, FMI 2.0's: ``Real``, ``Integer``, ``Boolean``, ``String``.  FMI 3.0
+``Float64``, ``Int32``, ``Boolean`` and ``String`` variables are those (:data:`FMI3_TYPES`); the FMI 3.0 adapter
+(:mod:`cosim.master.fmi3_simulator`) calls the FMI 3.0 functions of the same name.
 """
 from __future__ import annotations
 
@@ -14,10 +19,13 @@ from fmpy import read_model_description
 
 from .errors import ConfigurationError, one_line
 
-__all__ = ["VARIABLE_TYPES", "VariableInfo", "load_model_description", "read_variables", "coerce_value"]
+__all__ = ["VARIABLE_TYPES", "FMI3_TYPES", "VariableInfo", "load_model_description", "read_variables", "coerce_value",
+           "fmi_major", "check_fmi3_support"]
 
 #: The FMI 2.0 scalar types the master handles (Enumeration is read as Integer).
 VARIABLE_TYPES = ("Real", "Integer", "Boolean", "String")
+#: FMI 3.0 variable types the master handles, and their name in the master's (FMI 2.0) vocabulary
+FMI3_TYPES = {"Float64": "Real", "Int32": "Integer", "Boolean": "Boolean", "String": "String"}
 
 @dataclass(frozen=True)
 class VariableInfo:
@@ -41,14 +49,20 @@ class VariableInfo:
 
     @property
     def settable_before_init(self) -> bool:
-        """True if FMI 2.0 allows setting a start value before initialization."""
-        if self.variability == "constant":
+        """True if FMI allows setting a start value before initialization (FMI 3.0 structural parameters need
+        configuration mode, which the master does not use)."""
+        if self.variability == "constant" or self.causality == "structuralParameter":
             return False
         return self.causality in ("parameter", "input") or self.initial in ("exact", "approx")
 
 
+def fmi_major(model_description) -> int:
+    """2 or 3: the major FMI version of a model description."""
+    return 3 if str(model_description.fmiVersion).startswith("3.") else 2
+
+
 def load_model_description(fmu: str | Path):
-    """Read ``modelDescription.xml`` of an FMI 2.0 co-simulation FMU.
+    """Read ``modelDescription.xml`` of an FMI 2.0 or 3.0 co-simulation FMU.
 
     Parameters
     ----------
@@ -62,7 +76,8 @@ def load_model_description(fmu: str | Path):
     Raises
     ------
     ConfigurationError
-        The file is missing or unreadable, or not FMI 2.0 co-simulation.
+        The file is missing or unreadable, not FMI 2.0 or 3.0 co-simulation, or an FMI 3.0 FMU that needs a
+        feature the master does not support (:func:`check_fmi3_support`).
 
     Notes
     -----
@@ -77,18 +92,57 @@ def load_model_description(fmu: str | Path):
         md = read_model_description(str(path), validate=False)
     except Exception as exc:  # noqa: BLE001 -- any parse error becomes one line
         raise ConfigurationError(f"cannot read modelDescription.xml of {path}: {one_line(exc)}") from exc
-    if md.fmiVersion != "2.0":
-        raise ConfigurationError(f"{path} is FMI {md.fmiVersion}, the master runs FMI 2.0 FMUs")
+    if md.fmiVersion != "2.0" and not str(md.fmiVersion).startswith("3."):
+        raise ConfigurationError(f"{path} is FMI {md.fmiVersion}, the master runs FMI 2.0 and 3.0 FMUs")
+    if fmi_major(md) == 3:
+        check_fmi3_support(md, path)
     if md.coSimulation is None:
         raise ConfigurationError(f"{path} has no CoSimulation interface")
     return md
 
 
+def check_fmi3_support(model_description, path: str | Path) -> None:
+    """Raise a one-line :class:`ConfigurationError` naming the FMU and the first FMI 3.0 feature it needs that the
+    master does not support.
+
+    Supported: a CoSimulation interface used without event mode and without early return (the master calls
+    ``fmi3InstantiateCoSimulation`` with ``eventModeUsed`` and ``earlyReturnAllowed`` false), scalar
+    ``Float64``, ``Int32``, ``Boolean`` and ``String`` variables.  Not supported: model exchange or scheduled
+    execution only, clocks and clocked variables (they need event mode), arrays (``<Dimension>``), and every
+    other type (``Float32``, ``Int8`` ... ``UInt64``, ``Enumeration``, ``Binary``) as an input, output or
+    parameter; local variables of those types are ignored (they cannot be recorded).
+    """
+    md = model_description
+    where = Path(path).name
+    if md.coSimulation is None:
+        kinds = [k for k, v in (("model exchange", md.modelExchange), ("scheduled execution", md.scheduledExecution))
+                 if v is not None]
+        raise ConfigurationError(f"{where}: FMI 3.0 {' and '.join(kinds) or 'FMU without an interface'} only: "
+                                 f"the cosim master runs co-simulation FMUs")
+    for v in md.modelVariables:
+        role = f"variable '{v.name}' ({v.causality})"
+        if v.type == "Clock" or v.clocks:
+            raise ConfigurationError(f"{where}: FMI 3.0 clocks ({role}) need event mode, which the cosim master "
+                                     f"does not support")
+        if v.causality == "local":
+            continue
+        if v.dimensions:
+            raise ConfigurationError(f"{where}: FMI 3.0 array {role} is not supported by the cosim master "
+                                     f"(scalar variables only)")
+        if v.type not in FMI3_TYPES:
+            raise ConfigurationError(f"{where}: FMI 3.0 {v.type} {role} is not supported by the cosim master "
+                                     f"(it moves {', '.join(FMI3_TYPES)})")
+
+
 def read_variables(model_description) -> dict[str, VariableInfo]:
     """Map variable names to :class:`VariableInfo` for a model description."""
     out: dict[str, VariableInfo] = {}
+    fmi3 = fmi_major(model_description) == 3
     for v in model_description.modelVariables:
-        vtype = "Integer" if v.type == "Enumeration" else v.type
+        if fmi3:  # FMI 3.0 types in the master's vocabulary; others (locals only) keep their name, as do arrays
+            vtype = FMI3_TYPES.get(v.type, v.type) if not v.dimensions else f"{v.type} array"
+        else:
+            vtype = "Integer" if v.type == "Enumeration" else v.type
         out[v.name] = VariableInfo(
             name=v.name,
             value_reference=int(v.valueReference),

@@ -15,7 +15,7 @@ An archive written by :func:`export_ssp` holds
 Floats are written with ``repr`` (the shortest text that reads back to the same double), so an exported
 system runs bit for bit like the original.
 
-:func:`load_ssp` reads any SSP 1.0 archive of one flat system of FMI 2.0 co-simulation FMUs (not only
+:func:`load_ssp` reads any SSP 1.0 archive of one flat system of FMI 2.0 and 3.0 co-simulation FMUs (not only
 ours) into a :class:`System`, parameter bindings included (inline and ``.ssv``, applied in document order,
 later ones winning, system-level bindings over component-level ones, as SSP 1.0 says). What the master
 cannot do -- nested systems, signal dictionaries, parameter mappings, connection transformations, unit
@@ -126,12 +126,13 @@ def export_ssp(system: System, out_path: str | Path, *, step_size: float, stop_t
         comp = etree.SubElement(elements, _q("ssd", "Component"), name=c.name, type=_FMU_TYPE,
                                 source=entries[c.fmu.resolve()], implementation="CoSimulation")
         connectors = etree.SubElement(comp, _q("ssd", "Connectors"))
+        infos = system.variables(c.name)  # types in the master's (SSP's) vocabulary, FMI 3.0 Float64 = Real
         for v in md.modelVariables:
             kind = _KINDS.get(v.causality)
-            if kind is None:
+            if kind is None or infos[v.name].type not in ("Real", "Integer", "Boolean", "String"):
                 continue
             con = etree.SubElement(connectors, _q("ssd", "Connector"), name=v.name, kind=kind)
-            vtype = "Integer" if v.type == "Enumeration" else v.type
+            vtype = infos[v.name].type
             t = etree.SubElement(con, _q("ssc", vtype))
             if vtype == "Real" and v.unit and v.unit in unit_defs and unit_defs[v.unit].baseUnit is not None:
                 t.set("unit", v.unit)
@@ -291,7 +292,7 @@ def _units(root) -> dict[str, tuple]:
 
 
 def load_ssp(path: str | Path, *, unpack_dir: str | Path | None = None) -> tuple[System, float | None, float | None]:
-    """Read an SSP 1.0 archive of FMI 2.0 co-simulation FMUs into a :class:`System`.
+    """Read an SSP 1.0 archive of FMI 2.0 and 3.0 co-simulation FMUs into a :class:`System`.
 
     Parameters
     ----------

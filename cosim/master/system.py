@@ -177,7 +177,7 @@ class System:
         """Check the system against the FMUs' model descriptions.
 
         Checks: component names unique and without dots, FMU files readable
-        FMI 2.0 co-simulation FMUs, parameters exist / may be set / have the
+        FMI 2.0 or 3.0 co-simulation FMUs, parameters exist / may be set / have the
         right type, connections go from an output to an input of the same
         (Real, Integer or Boolean) type, every input is fed at most once, and
         no two different pythonfmu FMUs carry the same Python module name.
