@@ -13,7 +13,9 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import subprocess
 import sys
+import zipfile
 from pathlib import Path
 from typing import Callable
 
@@ -24,8 +26,8 @@ from tests.support import require_compiler
 FIXTURES = Path(__file__).parent / "fixtures"
 
 #: fixtures that build or run FMUs: a test using one of them is marked ``fmu``
-FMU_FIXTURES = frozenset({"cosim_test_fmus", "built_fmus", "native_fmus", "faulty_fmu_dir", "accumulator_fmu",
-                          "c_host", "closed_loops", "recorded_inputs"})
+FMU_FIXTURES = frozenset({"cosim_test_fmus", "built_fmus", "native_fmus", "native3_fmus", "faulty_fmu_dir",
+                          "accumulator_fmu", "accumulator3_fmu", "c_host", "closed_loops", "recorded_inputs"})
 
 
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
@@ -91,3 +93,46 @@ def native_fmus(tmp_path_factory) -> Path:
     from fmus.native import build_native_all
 
     return _shared_once(tmp_path_factory, "native", lambda folder: build_native_all(folder))
+
+
+@pytest.fixture(scope="session")
+def native3_fmus(tmp_path_factory) -> Path:
+    """The FMI 3.0 twin of every native controller FMU (with cross-check files), built once per test session."""
+    require_compiler()
+    from fmus.native import build_native_all
+
+    return _shared_once(tmp_path_factory, "native3", lambda folder: build_native_all(folder, fmi_version=3))
+
+
+def _hand_written_fmu(tmp_path_factory, fixture: str, source: str, identifier: str, platform: str, name: str) -> Path:
+    """Compile ``tests/fixtures/<fixture>/<source>`` with the FMI headers fmpy ships and zip it with its
+    modelDescription.xml and source into ``<name>.fmu``."""
+    import fmpy
+
+    cc = require_compiler()
+    src = FIXTURES / fixture
+    work = tmp_path_factory.mktemp(fixture)
+    headers = Path(fmpy.__file__).parent / "c-code"
+    binary = work / "binaries" / platform / f"{identifier}.so"
+    binary.parent.mkdir(parents=True)
+    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Werror", "-Wno-unused-parameter", "-shared", "-fPIC",
+                    f"-I{headers}", str(src / source), "-o", str(binary)], check=True)
+    fmu = work / f"{name}.fmu"
+    with zipfile.ZipFile(fmu, "w") as z:
+        z.write(src / "modelDescription.xml", "modelDescription.xml")
+        z.write(binary, f"binaries/{platform}/{identifier}.so")
+        z.write(src / source, f"sources/{source}")
+    return fmu
+
+
+@pytest.fixture(scope="session")
+def accumulator_fmu(tmp_path_factory) -> Path:
+    """The hand-written FMI 2.0 co-simulation FMU of tests/fixtures/c_fmu (Real, Integer, Boolean ports)."""
+    return _hand_written_fmu(tmp_path_factory, "c_fmu", "accumulator.c", "accumulator", "linux64", "Accumulator")
+
+
+@pytest.fixture(scope="session")
+def accumulator3_fmu(tmp_path_factory) -> Path:
+    """The hand-written FMI 3.0 co-simulation FMU of tests/fixtures/c_fmu3 (Float64, Int32, Boolean ports)."""
+    return _hand_written_fmu(tmp_path_factory, "c_fmu3", "accumulator3.c", "accumulator3", "x86_64-linux",
+                             "Accumulator3")

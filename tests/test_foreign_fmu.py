@@ -5,10 +5,6 @@ instances in one system, and checked against the analytic solution and an indepe
 """
 from __future__ import annotations
 
-import subprocess
-import zipfile
-from pathlib import Path
-
 import fmpy
 import numpy as np
 import pytest
@@ -16,26 +12,6 @@ from fmpy.validation import validate_fmu
 
 from cosim.master.execution import simulate_system
 from cosim.master.system import Component, System, connect
-from tests.support import require_compiler
-
-SOURCE = Path(__file__).parent / "fixtures" / "c_fmu"
-
-
-@pytest.fixture(scope="module")
-def accumulator_fmu(tmp_path_factory) -> Path:
-    cc = require_compiler()
-    work = tmp_path_factory.mktemp("c_fmu")
-    headers = Path(fmpy.__file__).parent / "c-code"
-    binary = work / "binaries" / "linux64" / "accumulator.so"
-    binary.parent.mkdir(parents=True)
-    subprocess.run([cc, "-std=c99", "-O2", "-Wall", "-Werror", "-Wno-unused-parameter", "-shared", "-fPIC",
-                    f"-I{headers}", str(SOURCE / "accumulator.c"), "-o", str(binary)], check=True)
-    fmu = work / "Accumulator.fmu"
-    with zipfile.ZipFile(fmu, "w") as z:
-        z.write(SOURCE / "modelDescription.xml", "modelDescription.xml")
-        z.write(binary, "binaries/linux64/accumulator.so")
-        z.write(SOURCE / "accumulator.c", "sources/accumulator.c")
-    return fmu
 
 
 def test_the_c_fmu_validates(accumulator_fmu):
