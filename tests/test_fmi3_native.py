@@ -1,0 +1,342 @@
+"""FMI 3.0 twins of the native FMUs (fmus.native.fmi3 + templates/fmi3_glue.c): the same C model behind the FMI 3.0 API.
+
+* The FMUs: fmpy validation with zero problems, the FMI 2.0 FMU's variables (plus the independent ``time``),
+  capabilities and model structure under their FMI 3.0 names, only the FMI 3.0 API exported, cross-check files,
+  deterministic build, rebuild from ``sources/``.
+* Equivalence: on every built-in scenario (the first EQUIVALENCE_S seconds: every scenario's event has begun by
+  then) and for every controller case, the car driven through the master by the FMI 3.0 controller, with the
+  FMI 2.0 native FMU of the same controller fed the same measurements beside it, gives bit-identical commands;
+  ``cosim run --native --fmi-version 3`` writes the same result.csv as ``--native``.
+* FMI behaviour: NaN/inf input and a step other than the design sample time -> fmi3Error with a message through
+  the FMI 3.0 logger, FMU state get/set/serialise, fmi3Reset, two instances, token check, no event mode.
+"""
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from controllers.catalogue import CONTROLLERS as CATALOGUE
+from cosim.master.errors import SimulationError
+from cosim.master.execution import simulate_system
+from cosim.master.simulator import Simulator
+from cosim.master.system import Component, Connection
+from cosim.study.car import CarFmus, car_system
+from fmus.native.fmi3 import Fmi3TranslationError, fmi3_model_description
+from plant.scenarios import builtin_scenarios
+from plant.signals import COMMANDS, MEASURED_ACCELERATIONS, MEASUREMENTS
+from tests.support import require_compiler
+
+REPO = Path(__file__).resolve().parent.parent
+CONTROLLERS = {name: entry.model_identifier for name, entry in CATALOGUE.items()}
+CASES = {name: (name, {}) for name in CONTROLLERS} | {"skyhook-on-off": ("skyhook", {"on_off": True})}
+STEP = 1e-3
+EQUIVALENCE_S = 2.5  # s of each scenario: ramp, turns and sine with dwell start at 1 s, the bumps and roads earlier
+
+
+def _variables(path: Path) -> list[tuple]:
+    md = fmpy.read_model_description(str(path))
+    types = {"Float64": "Real", "Int32": "Integer"}
+    return [(v.name, v.valueReference, types.get(v.type, v.type), v.causality, v.variability, v.initial, v.unit,
+             None if v.start is None else str(v.start).lower()) for v in md.modelVariables]
+
+
+# ---- the FMUs ---------------------------------------------------------------------------------------
+def test_every_fmi3_twin_validates_with_zero_problems(native3_fmus):
+    for ident in CONTROLLERS.values():
+        fmu = native3_fmus / f"{ident}.fmu"
+        assert validate_fmu(str(fmu)) == [], ident
+        assert fmpy.read_model_description(str(fmu)).fmiVersion == "3.0"
+    proc = subprocess.run([sys.executable, "-m", "cosim", "validate", "--native", "--fmi-version", "3",
+                           "--native-dir", str(native3_fmus)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.count(": ok (FMI 3.0)") == len(CONTROLLERS)
+
+
+def test_fmi3_twins_have_the_fmi2_variables_capabilities_and_structure(native_fmus, native3_fmus):
+    for ident in CONTROLLERS.values():
+        two, three = native_fmus / f"{ident}.fmu", native3_fmus / f"{ident}.fmu"
+        md2, md3 = fmpy.read_model_description(str(two)), fmpy.read_model_description(str(three))
+        twin = _variables(three)
+        assert twin[0][:4] == ("time", len(md2.modelVariables), "Real", "independent")  # FMI 3.0 requires it
+        assert twin[1:] == _variables(two), ident  # names, value references, types, units, start values
+        cs2, cs3 = md2.coSimulation, md3.coSimulation
+        assert cs3.modelIdentifier == cs2.modelIdentifier == ident and cs3.needsExecutionTool is False
+        assert cs3.canGetAndSetFMUstate and cs3.canSerializeFMUstate
+        assert cs3.canHandleVariableCommunicationStepSize == cs2.canHandleVariableCommunicationStepSize
+        assert not (cs3.hasEventMode or cs3.mightReturnEarlyFromDoStep or cs3.providesIntermediateUpdate)
+        assert md3.instantiationToken != md2.guid
+        assert [u.variable.name for u in md3.outputs] == [u.variable.name for u in md2.outputs] == COMMANDS
+        assert [u.variable.name for u in md3.initialUnknowns] == [u.variable.name for u in md2.initialUnknowns]
+        with zipfile.ZipFile(three) as z:
+            names = set(z.namelist())
+            build = z.read("sources/buildDescription.xml").decode()
+        assert {f"binaries/x86_64-linux/{ident}.so", "sources/fmi3_glue.c", "sources/fmi3_model.h",
+                "sources/fmi2_glue.c", "sources/law.c", "sources/law.h", "sources/fmi3Functions.h"} <= names
+        assert re.findall(r'SourceFile name="([^"]+)"', build) == ["fmi3_glue.c", "law.c"]
+
+
+def test_fmi3_binaries_export_the_fmi3_api_only(native3_fmus, tmp_path):
+    for ident in CONTROLLERS.values():
+        with zipfile.ZipFile(native3_fmus / f"{ident}.fmu") as z:
+            z.extractall(tmp_path / ident)
+        so = tmp_path / ident / "binaries" / "x86_64-linux" / f"{ident}.so"
+        exported = subprocess.run(["nm", "-D", "--defined-only", str(so)], capture_output=True, text=True,
+                                  check=True).stdout
+        names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
+        assert len(names) == 75 and all(n.startswith("fmi3") for n in names), sorted(names)  # every FMI 3.0 function
+        ldd = subprocess.run(["ldd", str(so)], capture_output=True, text=True, check=True).stdout
+        assert "python" not in ldd.lower()
+
+
+def test_the_fmi3_build_is_deterministic_and_rebuilds_from_sources(native3_fmus, tmp_path):
+    from fmus.native import build_native_fmu
+
+    again = build_native_fmu("lqr-ca", tmp_path / "again", fmi_version=3)
+    assert again.read_bytes() == (native3_fmus / "LqrCa.fmu").read_bytes()
+    work = tmp_path / "unzipped"
+    with zipfile.ZipFile(again) as z:
+        z.extractall(work)
+    build = fmpy.model_description.read_build_description(str(again))
+    sources = [str(work / "sources" / f) for f in build[0].sourceFileSets[0].sourceFiles]
+    so = work / "binaries" / "x86_64-linux" / "LqrCa.so"
+    subprocess.run([require_compiler(), "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-Wall", "-Wextra",
+                    "-Werror", f"-I{work / 'sources'}", *sources, "-o", str(tmp_path / "rebuilt.so")], check=True)
+    shutil.copy(tmp_path / "rebuilt.so", so)
+    rebuilt = tmp_path / "Rebuilt.fmu"
+    shutil.make_archive(str(tmp_path / "Rebuilt"), "zip", work)
+    (tmp_path / "Rebuilt.zip").rename(rebuilt)
+    inputs = np.random.default_rng(3).normal(0.0, 0.05, (300, len(MEASUREMENTS)))
+    assert np.array_equal(drive(rebuilt, inputs), drive(native3_fmus / "LqrCa.fmu", inputs))
+
+
+def test_fmi3_cross_check_files_reproduce_and_equal_the_fmi2_references(native_fmus, native3_fmus):
+    from fmpy.util import read_csv
+
+    from fmus.cross_check import REL_TOL, verify_in_subprocess
+
+    deviations = verify_in_subprocess([native3_fmus / f"{i}.fmu" for i in CONTROLLERS.values()])
+    assert all(d <= REL_TOL for d in deviations.values()), deviations
+    for ident in CONTROLLERS.values():
+        assert "FMI 3.0 co-simulation" in (native3_fmus / f"{ident}_ReadMe.md").read_text()
+        three, two = read_csv(native3_fmus / f"{ident}_ref.csv"), read_csv(native_fmus / f"{ident}_ref.csv")
+        assert three.dtype.names == two.dtype.names
+        assert all(np.array_equal(three[n], two[n]) for n in two.dtype.names), ident  # same inputs, same C
+
+
+# ---- equivalence through the master -----------------------------------------------------------------
+@pytest.mark.parametrize("scenario", list(builtin_scenarios()))
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_fmi3_twin_in_the_closed_loop_commands_bit_for_bit_what_the_fmi2_fmu_commands(
+        case, scenario, built_fmus, native_fmus, native3_fmus):
+    controller, parameters = CASES[case]
+    ident = CONTROLLERS[controller]
+    text = Path(builtin_scenarios()[scenario]).read_text()
+    fmus = CarFmus.in_folder(built_fmus, controller, controller_dir=native3_fmus)
+    system = car_system(fmus, controller, scenario_text=text, parameters={"controller": dict(parameters)})
+    # the FMI 2.0 FMU of the same law beside it, fed the same measurements, its commands unconnected
+    system.components.append(Component("shadow", native_fmus / f"{ident}.fmu", dict(parameters)))
+    system.connections += [Connection("vehicle", MEASURED_ACCELERATIONS.get(n, n), "shadow", n) for n in MEASUREMENTS]
+    record = [(c, n) for c in ("controller", "shadow") for n in COMMANDS] + [("vehicle", "roll")]
+    run = simulate_system(system, stop_time=EQUIVALENCE_S, step_size=STEP, record=record)
+    assert not run.partial, run.error
+    r = run.samples
+    for n in COMMANDS:
+        assert np.array_equal(r[f"controller.{n}"], r[f"shadow.{n}"]), (case, scenario, n)
+    assert np.ptp(r["vehicle.roll"]) > 0  # the car moves: the controllers see changing measurements
+    if controller != "passive":
+        assert np.ptp(r["controller.arb_cmd_front"]) > 0 or np.ptp(r["controller.c_cmd_fl"]) > 0
+
+
+def test_cosim_run_native_fmi3_writes_the_result_of_the_fmi2_native_run(built_fmus, native_fmus, native3_fmus,
+                                                                        tmp_path):
+    fmus = tmp_path / "fmus"  # the pythonfmu FMUs without their manifest: used as they are
+    fmus.mkdir()
+    for f in built_fmus.glob("*.fmu"):
+        (fmus / f.name).symlink_to(f)
+    common = [sys.executable, "-m", "cosim", "run", "--scenario", "ramp", "--controller", "lpv-hinf", "--native",
+              "--fmu-dir", str(fmus), "--stop-time", "1.5"]
+    for out, extra in (("two", ["--native-dir", str(native_fmus)]),
+                       ("three", ["--fmi-version", "3", "--native-dir", str(native3_fmus)])):
+        proc = subprocess.run(common + ["--out", str(tmp_path / out)] + extra, capture_output=True, text=True,
+                              cwd=REPO)
+        assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "three" / "result.csv").read_bytes() == (tmp_path / "two" / "result.csv").read_bytes()
+    proc = subprocess.run([sys.executable, "-m", "cosim", "run", "--scenario", "ramp", "--controller", "passive",
+                           "--fmi-version", "3", "--fmu-dir", str(fmus), "--out", str(tmp_path / "x")],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 2 and "--fmi-version 3 applies to --native" in proc.stderr
+
+
+# ---- FMI behaviour ----------------------------------------------------------------------------------
+def drive(fmu: Path, inputs: np.ndarray, parameters: dict | None = None) -> np.ndarray:
+    """Commands of a controller FMU stepped through ``inputs`` (rows of MEASUREMENTS), the master's convention."""
+    with Simulator("controller", fmu) as sim:
+        sim.instantiate()
+        sim.setup_experiment(0.0)
+        sim.set_start_values(parameters or {})
+        sim.enter_initialization_mode()
+        u, y = sim.block("Real", MEASUREMENTS), sim.block("Real", COMMANDS)
+        u.values[:] = inputs[0]
+        u.write()
+        sim.exit_initialization_mode()
+        out = [y.read().copy()]
+        for k in range(1, len(inputs)):
+            u.values[:] = inputs[k]
+            u.write()
+            sim.do_step((k - 1) * STEP, STEP)
+            out.append(y.read().copy())
+        sim.terminate()
+    return np.array(out)
+
+
+def _initialized(sim: Simulator) -> Simulator:
+    sim.instantiate()
+    sim.setup_experiment(0.0)
+    sim.enter_initialization_mode()
+    sim.exit_initialization_mode()
+    return sim
+
+
+def test_nan_input_and_a_wrong_step_are_fmi3errors_logged_through_the_fmi3_logger(native3_fmus):
+    for ident in ("HinfCa", "Skyhook"):
+        with _initialized(Simulator("ctl", native3_fmus / f"{ident}.fmu")) as sim:
+            sim.do_step(0.0, STEP)
+            before = sim.get(COMMANDS)
+            sim.set({"defl_rate_fr": float("nan")})
+            with pytest.raises(SimulationError) as info:
+                sim.do_step(STEP, STEP)
+            assert info.value.status == 3 and info.value.status_name == "fmi3Error"
+            assert str(info.value) == ("FMU 'ctl': fmi3DoStep returned fmi3Error at t=0.001 s: input defl_rate_fr "
+                                       "is nan at t=0.001 s")
+            assert sim.get(COMMANDS) == before  # the outputs keep the last valid step
+            sim.set({"defl_rate_fr": 0.0})
+            with pytest.raises(SimulationError):  # the instance stays in the error state
+                sim.do_step(2 * STEP, STEP)
+    with _initialized(Simulator("ctl", native3_fmus / "LqrCa.fmu")) as sim:
+        with pytest.raises(SimulationError) as info:
+            sim.do_step(0.0, 2 * STEP)
+    assert str(info.value) == ("FMU 'ctl': fmi3DoStep returned fmi3Error at t=0 s: fmi3DoStep: communication step "
+                               "0.002 s is not the design sample time 0.001 s of this controller")
+    inputs = np.full((4, len(MEASUREMENTS)), np.inf)
+    with pytest.raises(SimulationError, match="fmi3ExitInitializationMode returned fmi3Error at t=0 s: input heave "
+                                              "is inf"):
+        drive(native3_fmus / "Passive.fmu", inputs)
+
+
+def test_fmi3_state_get_set_serialise_and_reset_restore_the_law(native3_fmus):
+    inputs = np.random.default_rng(11).normal(0.0, 0.05, (1200, len(MEASUREMENTS)))
+    with Simulator("ctl", native3_fmus / "LpvHinf.fmu") as sim:
+        sim.instantiate()
+        sim.setup_experiment(0.0)
+        sim.enter_initialization_mode()
+        u, y = sim.block("Real", MEASUREMENTS), sim.block("Real", COMMANDS)
+        u.values[:] = inputs[0]
+        u.write()
+        sim.exit_initialization_mode()
+
+        def run(first: int, count: int) -> np.ndarray:
+            out = []
+            for k in range(first, first + count):
+                u.values[:] = inputs[k]
+                u.write()
+                sim.do_step((k - 1) * STEP, STEP)
+                out.append(y.read().copy())
+            return np.array(out)
+
+        start = run(1, 400)
+        fmu = sim._fmu  # fmpy's FMU3Slave on the master's instance
+        state = fmu.getFMUState()
+        blob = fmu.serializeFMUState(state)
+        first = run(401, 400)
+        fmu.setFMUState(state)
+        again = run(401, 400)
+        restored = fmu.deserializeFMUState(blob)
+        fmu.setFMUState(restored)
+        fmu.freeFMUState(state)
+        fmu.freeFMUState(restored)
+        third = run(401, 400)
+        assert sim.get(["time"]) == [pytest.approx(0.8)]
+        fmu.reset()  # fmi3Reset: back to the instantiated state, start values
+        sim.enter_initialization_mode()
+        u.values[:] = inputs[0]
+        u.write()
+        sim.exit_initialization_mode()
+        after_reset = run(1, 400)
+    assert len(blob) > 0
+    assert np.array_equal(first, again) and np.array_equal(first, third) and np.array_equal(start, after_reset)
+    assert np.ptp(first[:, 0]) > 0
+
+
+def test_two_fmi3_instances_in_one_process_keep_separate_state(native3_fmus):
+    inputs = np.random.default_rng(5).normal(0.0, 0.05, (500, len(MEASUREMENTS)))
+    alone_a, alone_b = drive(native3_fmus / "HinfCa.fmu", inputs), drive(native3_fmus / "HinfCa.fmu", -0.5 * inputs)
+    with Simulator("a", native3_fmus / "HinfCa.fmu") as a, Simulator("b", native3_fmus / "HinfCa.fmu") as b:
+        outs = []
+        for sim, x in ((a, inputs), (b, -0.5 * inputs)):
+            sim.instantiate()
+            sim.setup_experiment(0.0)
+            sim.enter_initialization_mode()
+            outs.append((sim, sim.block("Real", MEASUREMENTS), sim.block("Real", COMMANDS), x, []))
+        for k in range(len(inputs)):
+            for sim, u, y, x, out in outs:  # interleaved
+                u.values[:] = x[k]
+                u.write()
+                if k == 0:
+                    sim.exit_initialization_mode()
+                else:
+                    sim.do_step((k - 1) * STEP, STEP)
+                out.append(y.read().copy())
+    assert np.array_equal(np.array(outs[0][4]), alone_a) and np.array_equal(np.array(outs[1][4]), alone_b)
+    assert not np.array_equal(alone_a, alone_b)
+
+
+def test_a_wrong_token_and_event_mode_are_refused_at_instantiation(native3_fmus, tmp_path):
+    from fmpy.fmi3 import FMU3Slave
+
+    fmu = native3_fmus / "Groundhook.fmu"
+    unzipped = tmp_path / "g"
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(unzipped)
+    messages = []
+    slave = FMU3Slave(guid="{not-the-token}", unzipDirectory=str(unzipped), modelIdentifier="Groundhook")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    md = fmpy.read_model_description(str(fmu))
+    slave = FMU3Slave(guid=md.instantiationToken, unzipDirectory=str(unzipped), modelIdentifier="Groundhook")
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        slave.instantiate(eventModeUsed=True,
+                          logMessage=lambda env, status, category, message: messages.append(message.decode()))
+    assert messages == [f"instantiation token {{not-the-token}} does not match {md.instantiationToken}",
+                        'Groundhook has no event mode (hasEventMode="false")']
+
+
+# ---- the modelDescription translation -----------------------------------------------------------------
+_MD2 = ('<fmiModelDescription fmiVersion="2.0" modelName="M" guid="{{g}}"><CoSimulation modelIdentifier="M"/>'
+        '<ModelVariables>{}</ModelVariables></fmiModelDescription>')
+
+
+def test_the_translation_keeps_strings_and_integers_and_refuses_what_it_cannot_translate():
+    xml, time_vr = fmi3_model_description(_MD2.format(
+        '<ScalarVariable name="s" valueReference="0" causality="parameter" variability="fixed"><String start="a b"/>'
+        '</ScalarVariable><ScalarVariable name="i" valueReference="4" causality="input" variability="discrete">'
+        '<Integer start="2" min="0"/></ScalarVariable>'), "{t}")
+    assert time_vr == 5
+    assert '<String name="s" valueReference="0" causality="parameter" variability="fixed">' in xml
+    assert '<Start value="a b" />' in xml and '<Int32 name="i" valueReference="4" causality="input"' in xml
+    for variables, problem in (
+            ('<ScalarVariable name="a" valueReference="0"><Real/></ScalarVariable>'
+             '<ScalarVariable name="b" valueReference="0"><Boolean/></ScalarVariable>', "not unique across types"),
+            ('<ScalarVariable name="e" valueReference="0"><Enumeration declaredType="E"/></ScalarVariable>',
+             "Enumeration is not translated"),
+            ('<ScalarVariable name="time" valueReference="0"><Real/></ScalarVariable>', "called 'time'")):
+        with pytest.raises(Fmi3TranslationError, match=problem):
+            fmi3_model_description(_MD2.format(variables), "{t}")
