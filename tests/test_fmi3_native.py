@@ -9,6 +9,8 @@
   ``cosim run --native --fmi-version 3`` writes the same result.csv as ``--native``.
 * FMI behaviour: NaN/inf input and a step other than the design sample time -> fmi3Error with a message through
   the FMI 3.0 logger, FMU state get/set/serialise, fmi3Reset, two instances, token check, no event mode.
+* Not only our controllers: the same layer makes an FMI 3.0 twin of a hand-written plant-like FMI 2.0 FMU
+  (tests/fixtures/c_fmu_plant: variable step, Integer, Boolean and String variables) that runs bit for bit like it.
 """
 from __future__ import annotations
 
@@ -28,7 +30,7 @@ from controllers.catalogue import CONTROLLERS as CATALOGUE
 from cosim.master.errors import SimulationError
 from cosim.master.execution import simulate_system
 from cosim.master.simulator import Simulator
-from cosim.master.system import Component, Connection
+from cosim.master.system import Component, Connection, System, connect
 from cosim.study.car import CarFmus, car_system
 from fmus.native.fmi3 import Fmi3TranslationError, fmi3_model_description
 from plant.scenarios import builtin_scenarios
@@ -340,3 +342,80 @@ def test_the_translation_keeps_strings_and_integers_and_refuses_what_it_cannot_t
             ('<ScalarVariable name="time" valueReference="0"><Real/></ScalarVariable>', "called 'time'")):
         with pytest.raises(Fmi3TranslationError, match=problem):
             fmi3_model_description(_MD2.format(variables), "{t}")
+
+
+# ---- the FMI 3.0 layer on an FMI 2.0 implementation fmus.native did not generate ---------------------------------
+LAG = Path(__file__).parent / "fixtures" / "c_fmu_plant"
+
+
+@pytest.fixture(scope="module")
+def lag_fmus(tmp_path_factory) -> tuple[Path, Path]:
+    """tests/fixtures/c_fmu_plant (a plant-like FMI 2.0 FMU: variable step, Integer, Boolean, String) as FMI 2.0 and
+    as the FMI 3.0 twin fmus.native.fmi3 makes of it."""
+    from fmus.native.fmi3 import fmi3_files, fmi3_source_files
+    from fmus.native.package import FMI_HEADERS, fmi_headers_dir
+
+    cc = require_compiler()
+    work = tmp_path_factory.mktemp("lag")
+    headers = fmi_headers_dir()
+    files = {"modelDescription.xml": (LAG / "modelDescription.xml").read_bytes(),
+             "sources/lag.c": (LAG / "lag.c").read_bytes()}
+    files |= {f"sources/{h}": (headers / h).read_bytes() for h in FMI_HEADERS}
+    twin = fmi3_files(files, "Lag", wrapped_sources=("lag.c",), wrapped_glue="lag.c", headers_dir=headers)
+    out = []
+    for version, fileset, platform, sources in ((2, files, "linux64", ("lag.c",)),
+                                                (3, twin, "x86_64-linux", fmi3_source_files(("lag.c",), "lag.c"))):
+        folder = work / f"fmi{version}"
+        for name, data in fileset.items():
+            (folder / name).parent.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_bytes(data)
+        binary = folder / "binaries" / platform / "Lag.so"
+        binary.parent.mkdir(parents=True)
+        subprocess.run([cc, "-std=c99", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fvisibility=hidden",
+                        "-Wall", "-Wextra", "-Werror", "-Wno-unused-parameter", f"-I{folder / 'sources'}",
+                        *(str(folder / "sources" / s) for s in sources), "-o", str(binary), "-lm"], check=True)
+        fmu = work / f"Lag{version}.fmu"
+        with zipfile.ZipFile(fmu, "w") as z:
+            for path in sorted(p for p in folder.rglob("*") if p.is_file()):
+                z.write(path, path.relative_to(folder).as_posix())
+        out.append(fmu)
+    return out[0], out[1]
+
+
+@pytest.mark.fmu
+def test_the_fmi3_layer_wraps_an_fmi2_model_it_did_not_generate(lag_fmus, cosim_test_fmus):
+    lag2, lag3 = lag_fmus
+    assert validate_fmu(str(lag2)) == [] and validate_fmu(str(lag3)) == []
+    assert [v[:4] for v in _variables(lag3)][1:] == [v[:4] for v in _variables(lag2)]
+    params = {"k": 2.0, "tau": 0.05, "label": "front-left"}
+    system = System([Component("src", cosim_test_fmus["source"]), Component("two", lag2, params),
+                     Component("three", lag3, params)],
+                    [connect(f"src.{a}", f"{lag}.{b}") for lag in ("two", "three")
+                     for a, b in (("y_sin", "u"), ("count", "n"), ("flag", "b"))])
+    run = simulate_system(system, stop_time=1.0, step_size=0.01)
+    assert not run.partial, run.error
+    r = run.samples
+    for name in ("x", "steps", "high"):  # Real, Integer and Boolean through the FMI 3.0 glue: bit for bit
+        assert np.array_equal(r[f"three.{name}"], r[f"two.{name}"]), name
+    x = np.zeros(len(r))  # exact discretisation x_j = k u + (x_{j-1} - k u) exp(-h / tau), u = sin(2 pi t_j)
+    for j in range(1, len(r)):
+        u = np.sin(2 * np.pi * 0.01 * j)
+        x[j] = 2.0 * u + (x[j - 1] - 2.0 * u) * np.exp(-0.01 / 0.05)
+    np.testing.assert_allclose(r["three.x"], x, rtol=0, atol=2e-15)  # measured max difference: 6.7e-16 (sin of t_j)
+    assert np.array_equal(r["three.steps"], 2 * np.arange(len(r)))  # steps taken + src.count
+    assert 0 < r["three.high"].sum() < len(r)
+    # variable communication steps (fmpy, 0.02 s) and the String parameter
+    start = params | {"u": 1.0, "n": 3, "b": True}
+    a, b = (fmpy.simulate_fmu(str(f), stop_time=1.0, step_size=0.02, output_interval=0.02, start_values=start)
+            for f in (lag2, lag3))
+    assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names) and np.ptp(b["x"]) > 1.0
+    with Simulator("lag", lag3) as sim:
+        sim.instantiate()
+        sim.setup_experiment(0.0)
+        sim.set_start_values({"label": "rear-right"})
+        sim.enter_initialization_mode()
+        sim.exit_initialization_mode()
+        assert sim.get(["label", "time"]) == ["rear-right", 0.0]
+        sim.set({"u": float("nan")})
+        with pytest.raises(SimulationError, match=r"fmi3DoStep returned fmi3Error at t=0 s: fmi3DoStep: input u is "):
+            sim.do_step(0.0, 0.01)
