@@ -87,11 +87,13 @@ def native_dir(args: argparse.Namespace) -> Path:
     return DEFAULT_NATIVE3_DIR if getattr(args, "fmi_version", "2") == "3" else DEFAULT_NATIVE_DIR
 
 
-def build_native_fmus(out_dir: Path, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False,
+def build_native_fmus(out_dir: Path | None, cache_dir: Path = DEFAULT_CACHE_DIR, *, if_stale: bool = False,
                       fmi_version: str = "2") -> list[Path]:
     """Build the native (C) controller FMUs into ``out_dir`` in a subprocess (``python -m fmus.build --native``);
-    ``fmi_version`` "2", "3" (the FMI 3.0 twins) or "both" (the twins in ``out_dir/fmi3``)."""
-    command = [sys.executable, "-m", "fmus.build", "--native", "--out", str(out_dir), "--cache-dir", str(cache_dir),
+    ``fmi_version`` "2", "3" (the FMI 3.0 twins) or "both" (the twins in ``out_dir/fmi3``; without ``out_dir``
+    in ``build/native`` and ``build/native3``)."""
+    out = ["--out", str(out_dir)] if out_dir is not None else []
+    command = [sys.executable, "-m", "fmus.build", "--native", *out, "--cache-dir", str(cache_dir),
                "--fmi-version", fmi_version]
     proc = subprocess.run(command + (["--if-stale"] if if_stale else []), capture_output=True, text=True)
     if proc.returncode != 0:
@@ -129,7 +131,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_build(args: argparse.Namespace) -> int:
     if args.native:
-        out = Path(args.out) if args.out else (DEFAULT_NATIVE3_DIR if args.fmi_version == "3" else DEFAULT_NATIVE_DIR)
+        out = Path(args.out) if args.out else None  # default: build/native, build/native3 (fmus.native)
         paths = build_native_fmus(out, Path(args.cache_dir), fmi_version=args.fmi_version)
     elif args.fmi_version != "2":
         raise UsageError("--fmi-version applies to --native (the pythonfmu FMUs are FMI 2.0)")
@@ -456,7 +458,7 @@ def make_parser() -> argparse.ArgumentParser:
                    help="build the native (C, Python-free) controller FMUs instead, with the system C compiler")
     p.add_argument("--fmi-version", choices=["2", "3", "both"], default="2",
                    help="with --native: FMI 2.0 (default, build/native), the FMI 3.0 twins (build/native3), or both "
-                        "(the twins in OUT/fmi3)")
+                        "(with --out: the twins in OUT/fmi3)")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache (default build/synthesis)")
     p.set_defaults(func=cmd_build)
 

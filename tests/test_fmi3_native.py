@@ -419,3 +419,17 @@ def test_the_fmi3_layer_wraps_an_fmi2_model_it_did_not_generate(lag_fmus, cosim_
         sim.set({"u": float("nan")})
         with pytest.raises(SimulationError, match=r"fmi3DoStep returned fmi3Error at t=0 s: fmi3DoStep: input u is "):
             sim.do_step(0.0, 0.01)
+
+
+@pytest.mark.fmu
+def test_build_both_versions_and_refuse_fmi3_for_the_pythonfmu_build(tmp_path):
+    require_compiler()
+    proc = subprocess.run([sys.executable, "-m", "fmus.native", "--controller", "passive", "--fmi-version", "both",
+                           "--out", str(tmp_path)], capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == [str(tmp_path / "Passive.fmu"), str(tmp_path / "fmi3" / "Passive.fmu")]
+    versions = [fmpy.read_model_description(str(p)).fmiVersion for p in map(Path, proc.stdout.split())]
+    assert versions == ["2.0", "3.0"]
+    proc = subprocess.run([sys.executable, "-m", "cosim", "build", "--fmi-version", "3", "--out", str(tmp_path / "x")],
+                          capture_output=True, text=True, cwd=REPO)
+    assert proc.returncode == 2 and "--fmi-version applies to --native" in proc.stderr

@@ -57,18 +57,41 @@ typedef struct {
 } Wrapper;
 
 /* ---- logging ------------------------------------------------------------------------------------- */
+/* FMI 2.0 call names at the start of the wrapped FMU's messages ("fmi2DoStep: ...") and the FMI 3.0 call the
+ * importer made */
+static const char *const RENAMED[][2] = {
+    {"fmi2DoStep", "fmi3DoStep"}, {"fmi2Instantiate", "fmi3InstantiateCoSimulation"},
+    {"fmi2EnterInitializationMode", "fmi3EnterInitializationMode"},
+    {"fmi2ExitInitializationMode", "fmi3ExitInitializationMode"}, {"fmi2SetupExperiment", "fmi3EnterInitializationMode"},
+    {"fmi2GetReal", "fmi3GetFloat64"}, {"fmi2SetReal", "fmi3SetFloat64"}, {"fmi2GetInteger", "fmi3GetInt32"},
+    {"fmi2SetInteger", "fmi3SetInt32"}, {"fmi2GetBoolean", "fmi3GetBoolean"}, {"fmi2SetBoolean", "fmi3SetBoolean"},
+    {"fmi2GetString", "fmi3GetString"}, {"fmi2SetString", "fmi3SetString"}, {"fmi2GetFMUstate", "fmi3GetFMUState"},
+    {"fmi2SetFMUstate", "fmi3SetFMUState"}, {"fmi2SerializeFMUstate", "fmi3SerializeFMUState"},
+    {"fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"}, {"fmi2Terminate", "fmi3Terminate"},
+    {"fmi2Reset", "fmi3Reset"}};
+
 /* The wrapped FMU's (variadic) FMI 2.0 log call, formatted and passed to the FMI 3.0 callback. */
 static void log_fmi2(fmi2ComponentEnvironment env, fmi2String instance_name, fmi2Status status, fmi2String category,
                      fmi2String message, ...) {
     const Wrapper *w = (const Wrapper *)env;
-    char text[MESSAGE_SIZE];
+    char text[MESSAGE_SIZE], renamed[MESSAGE_SIZE];
+    const char *out = text;
+    size_t k;
     va_list args;
     (void)instance_name;
     if (w == NULL || w->log == NULL) return;
     va_start(args, message);
     vsnprintf(text, sizeof(text), message, args);
     va_end(args);
-    w->log(w->env, (fmi3Status)status, category, text);
+    for (k = 0; k < sizeof(RENAMED) / sizeof(RENAMED[0]); k++) {
+        const size_t n = strlen(RENAMED[k][0]);
+        if (strncmp(text, RENAMED[k][0], n) == 0 && text[n] == ':') {
+            snprintf(renamed, sizeof(renamed), "%s%s", RENAMED[k][1], text + n);
+            out = renamed;
+            break;
+        }
+    }
+    w->log(w->env, (fmi3Status)status, category, out);
 }
 
 /* Errors of the wrapper itself (always reported, as the wrapped glue reports its errors). */
@@ -129,11 +152,7 @@ fmi3Instance fmi3InstantiateModelExchange(fmi3String instanceName, fmi3String in
                                           fmi3String resourcePath, fmi3Boolean visible, fmi3Boolean loggingOn,
                                           fmi3InstanceEnvironment instanceEnvironment,
                                           fmi3LogMessageCallback logMessage) {
-    (void)instanceName;
-    (void)instantiationToken;
-    (void)resourcePath;
-    (void)visible;
-    (void)loggingOn;
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
     if (logMessage != NULL)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError", FMI3_MODEL_IDENTIFIER " is co-simulation only");
     return NULL;
@@ -150,8 +169,7 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
     Wrapper *w;
     char text[MESSAGE_SIZE];
     (void)earlyReturnAllowed; /* never returns early: allowed or not makes no difference */
-    (void)requiredIntermediateVariables;
-    (void)intermediateUpdate;
+    (void)requiredIntermediateVariables; (void)intermediateUpdate;
     if (eventModeUsed || nRequiredIntermediateVariables > 0) {
         if (logMessage != NULL)
             logMessage(instanceEnvironment, fmi3Error, "logStatusError",
@@ -193,14 +211,8 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
                                                fmi3LogMessageCallback logMessage, fmi3ClockUpdateCallback clockUpdate,
                                                fmi3LockPreemptionCallback lockPreemption,
                                                fmi3UnlockPreemptionCallback unlockPreemption) {
-    (void)instanceName;
-    (void)instantiationToken;
-    (void)resourcePath;
-    (void)visible;
-    (void)loggingOn;
-    (void)clockUpdate;
-    (void)lockPreemption;
-    (void)unlockPreemption;
+    (void)instanceName; (void)instantiationToken; (void)resourcePath; (void)visible; (void)loggingOn;
+    (void)clockUpdate; (void)lockPreemption; (void)unlockPreemption;
     if (logMessage != NULL)
         logMessage(instanceEnvironment, fmi3Error, "logStatusError", FMI3_MODEL_IDENTIFIER " is co-simulation only");
     return NULL;
@@ -349,41 +361,32 @@ NO_VARIABLES(fmi3SetUInt64, fmi3UInt64, const)
 
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
-    (void)valueReferences;
-    (void)valueSizes;
-    (void)values;
-    (void)nValues;
+    (void)valueReferences; (void)valueSizes; (void)values; (void)nValues;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetBinary", "this FMU has no Binary variables");
 }
 
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
-    (void)valueReferences;
-    (void)valueSizes;
-    (void)values;
-    (void)nValues;
+    (void)valueReferences; (void)valueSizes; (void)values; (void)nValues;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetBinary", "this FMU has no Binary variables");
 }
 
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         fmi3Clock values[]) {
-    (void)valueReferences;
-    (void)values;
+    (void)valueReferences; (void)values;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetClock", "this FMU has no clocks");
 }
 
 fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference valueReferences[], size_t nValueReferences,
                         const fmi3Clock values[]) {
-    (void)valueReferences;
-    (void)values;
+    (void)valueReferences; (void)values;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetClock", "this FMU has no clocks");
 }
 
 /* ---- dependencies, FMU state, derivatives -------------------------------------------------------- */
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
                                                size_t *nDependencies) {
-    (void)valueReference;
-    (void)nDependencies;
+    (void)valueReference; (void)nDependencies;
     return fail(instance, "fmi3GetNumberOfVariableDependencies", "not provided (see <ModelStructure>)");
 }
 
@@ -391,12 +394,8 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
                                        size_t elementIndicesOfDependent[], fmi3ValueReference independents[],
                                        size_t elementIndicesOfIndependents[], fmi3DependencyKind dependencyKinds[],
                                        size_t nDependencies) {
-    (void)dependent;
-    (void)elementIndicesOfDependent;
-    (void)independents;
-    (void)elementIndicesOfIndependents;
-    (void)dependencyKinds;
-    (void)nDependencies;
+    (void)dependent; (void)elementIndicesOfDependent; (void)independents; (void)elementIndicesOfIndependents;
+    (void)dependencyKinds; (void)nDependencies;
     return fail(instance, "fmi3GetVariableDependencies", "not provided (see <ModelStructure>)");
 }
 
@@ -452,70 +451,55 @@ fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
     return fail(instance, "fmi3ExitConfigurationMode", "this FMU has no structural parameters");
 }
 
-#define UNUSED1(a) (void)(a)
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, fmi3Float64 intervals[],
                                   fmi3IntervalQualifier qualifiers[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(intervals);
-    UNUSED1(qualifiers);
+    (void)valueReferences; (void)intervals; (void)qualifiers;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetIntervalDecimal", "this FMU has no clocks");
 }
 
 fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                    size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[],
                                    fmi3IntervalQualifier qualifiers[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(counters);
-    UNUSED1(resolutions);
-    UNUSED1(qualifiers);
+    (void)valueReferences; (void)counters; (void)resolutions; (void)qualifiers;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetIntervalFraction", "this FMU has no clocks");
 }
 
 fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, fmi3Float64 shifts[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(shifts);
+    (void)valueReferences; (void)shifts;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetShiftDecimal", "this FMU has no clocks");
 }
 
 fmi3Status fmi3GetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, fmi3UInt64 counters[], fmi3UInt64 resolutions[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(counters);
-    UNUSED1(resolutions);
+    (void)valueReferences; (void)counters; (void)resolutions;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3GetShiftFraction", "this FMU has no clocks");
 }
 
 fmi3Status fmi3SetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                   size_t nValueReferences, const fmi3Float64 intervals[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(intervals);
+    (void)valueReferences; (void)intervals;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetIntervalDecimal", "this FMU has no clocks");
 }
 
 fmi3Status fmi3SetIntervalFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                    size_t nValueReferences, const fmi3UInt64 counters[],
                                    const fmi3UInt64 resolutions[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(counters);
-    UNUSED1(resolutions);
+    (void)valueReferences; (void)counters; (void)resolutions;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetIntervalFraction", "this FMU has no clocks");
 }
 
 fmi3Status fmi3SetShiftDecimal(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                size_t nValueReferences, const fmi3Float64 shifts[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(shifts);
+    (void)valueReferences; (void)shifts;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetShiftDecimal", "this FMU has no clocks");
 }
 
 fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                 size_t nValueReferences, const fmi3UInt64 counters[],
                                 const fmi3UInt64 resolutions[]) {
-    UNUSED1(valueReferences);
-    UNUSED1(counters);
-    UNUSED1(resolutions);
+    (void)valueReferences; (void)counters; (void)resolutions;
     return nValueReferences == 0 ? fmi3OK : fail(instance, "fmi3SetShiftFraction", "this FMU has no clocks");
 }
 
@@ -527,12 +511,8 @@ fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean *discrete
                                     fmi3Boolean *terminateSimulation, fmi3Boolean *nominalsOfContinuousStatesChanged,
                                     fmi3Boolean *valuesOfContinuousStatesChanged, fmi3Boolean *nextEventTimeDefined,
                                     fmi3Float64 *nextEventTime) {
-    UNUSED1(discreteStatesNeedUpdate);
-    UNUSED1(terminateSimulation);
-    UNUSED1(nominalsOfContinuousStatesChanged);
-    UNUSED1(valuesOfContinuousStatesChanged);
-    UNUSED1(nextEventTimeDefined);
-    UNUSED1(nextEventTime);
+    (void)discreteStatesNeedUpdate; (void)terminateSimulation; (void)nominalsOfContinuousStatesChanged;
+    (void)valuesOfContinuousStatesChanged; (void)nextEventTimeDefined; (void)nextEventTime;
     return fail(instance, "fmi3UpdateDiscreteStates", "not provided (no event mode)");
 }
 
@@ -543,20 +523,18 @@ fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
 
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean noSetFMUStatePriorToCurrentPoint,
                                        fmi3Boolean *enterEventMode, fmi3Boolean *terminateSimulation) {
-    UNUSED1(noSetFMUStatePriorToCurrentPoint);
-    UNUSED1(enterEventMode);
-    UNUSED1(terminateSimulation);
+    (void)noSetFMUStatePriorToCurrentPoint; (void)enterEventMode; (void)terminateSimulation;
     return fail(instance, "fmi3CompletedIntegratorStep", "co-simulation only");
 }
 
 fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time) {
-    UNUSED1(time);
+    (void)time;
     return fail(instance, "fmi3SetTime", "co-simulation only");
 }
 
 #define NO_STATES(name, qualifier)                                                                \
     fmi3Status name(fmi3Instance instance, qualifier fmi3Float64 values[], size_t n) {            \
-        UNUSED1(values);                                                                          \
+        (void)values;                                                                             \
         return n == 0 ? fmi3OK : fail(instance, #name, "co-simulation only (no continuous states)"); \
     }
 NO_STATES(fmi3SetContinuousStates, const)
@@ -566,13 +544,13 @@ NO_STATES(fmi3GetContinuousStates, )
 NO_STATES(fmi3GetNominalsOfContinuousStates, )
 
 fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators) {
-    UNUSED1(instance);
+    (void)instance;
     *nEventIndicators = 0;
     return fmi3OK;
 }
 
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates) {
-    UNUSED1(instance);
+    (void)instance;
     *nContinuousStates = 0;
     return fmi3OK;
 }
@@ -585,11 +563,7 @@ fmi3Status fmi3EnterStepMode(fmi3Instance instance) {
 fmi3Status fmi3GetOutputDerivatives(fmi3Instance instance, const fmi3ValueReference valueReferences[],
                                     size_t nValueReferences, const fmi3Int32 orders[], fmi3Float64 values[],
                                     size_t nValues) {
-    UNUSED1(valueReferences);
-    UNUSED1(nValueReferences);
-    UNUSED1(orders);
-    UNUSED1(values);
-    UNUSED1(nValues);
+    (void)valueReferences; (void)nValueReferences; (void)orders; (void)values; (void)nValues;
     return fail(instance, "fmi3GetOutputDerivatives", "not provided (maxOutputDerivativeOrder=\"0\")");
 }
 
@@ -608,7 +582,6 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
 
 fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3ValueReference clockReference,
                                       fmi3Float64 activationTime) {
-    UNUSED1(clockReference);
-    UNUSED1(activationTime);
+    (void)clockReference; (void)activationTime;
     return fail(instance, "fmi3ActivateModelPartition", "co-simulation only (no scheduled execution)");
 }
