@@ -138,13 +138,14 @@ MANIFEST = "manifest.json"
 
 
 def sources_digest() -> str:
-    """SHA-256 of every source and data file the FMUs carry (plant, controllers, fmus, scenario files)."""
+    """SHA-256 of every source and data file the FMUs carry (plant, controllers, fmus with the native C templates,
+    scenario files)."""
     import hashlib
 
     digest = hashlib.sha256()
     roots = [Path(plant.__file__).parent, Path(controllers.__file__).parent, FMU_DIR]
     for root in roots:
-        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".npz") and p.is_file()):
+        for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml", ".npz", ".c") and p.is_file()):
             digest.update(f"{root.name}/{path.relative_to(root)}\0".encode())
             digest.update(path.read_bytes())
     return digest.hexdigest()[:16]

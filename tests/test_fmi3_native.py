@@ -433,3 +433,10 @@ def test_build_both_versions_and_refuse_fmi3_for_the_pythonfmu_build(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cosim", "build", "--fmi-version", "3", "--out", str(tmp_path / "x")],
                           capture_output=True, text=True, cwd=REPO)
     assert proc.returncode == 2 and "--fmi-version applies to --native" in proc.stderr
+
+
+def test_the_fmi3_folder_is_up_to_date_for_fmi3_only(native_fmus, native3_fmus):
+    from fmus.native import is_up_to_date
+
+    assert is_up_to_date(native3_fmus, 3) and not is_up_to_date(native3_fmus, 2)
+    assert is_up_to_date(native_fmus, 2) and not is_up_to_date(native_fmus, 3)
