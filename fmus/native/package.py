@@ -274,18 +274,21 @@ def _check_version(fmi_version: int) -> None:
         raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
 
 
-def _fmi3_twin(files: dict[str, bytes], model_identifier: str, work: Path) -> tuple[dict[str, bytes], tuple[str, ...]]:
-    """Turn the FMI 2.0 file set (written in ``work``) into its FMI 3.0 twin's; return it and the sources to
-    compile."""
+def _fmi3_twin(files: dict[str, bytes], model_identifier: str, work: Path, *,
+               wrapped_sources: tuple[str, ...] = SOURCE_FILES,
+               wrapped_glue: str = "fmi2_glue.c") -> tuple[dict[str, bytes], tuple[str, ...]]:
+    """Turn the FMI 2.0 file set of a native FMU into its FMI 3.0 twin's, written into ``work``; return it and the
+    sources to compile.  Any native FMI 2.0 FMU (``wrapped_sources`` compiled, ``wrapped_glue`` the one of them
+    that implements the FMI 2.0 API) gets its twin this way, see :mod:`fmus.native.fmi3`."""
     from .fmi3 import fmi3_files, fmi3_source_files
 
-    twin = fmi3_files(files, model_identifier, wrapped_sources=SOURCE_FILES, wrapped_glue="fmi2_glue.c",
+    twin = fmi3_files(files, model_identifier, wrapped_sources=wrapped_sources, wrapped_glue=wrapped_glue,
                       headers_dir=fmi_headers_dir())
     for name, data in twin.items():
         path = work / name
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
-    return twin, fmi3_source_files(SOURCE_FILES, "fmi2_glue.c")
+    return twin, fmi3_source_files(wrapped_sources, wrapped_glue)
 
 
 __all__ = ["build_native_fmu", "build_native_all", "native_paths", "is_up_to_date", "model_description",
