@@ -77,8 +77,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 def cmd_build(args: argparse.Namespace) -> int:
     from .study.fmu_sources import build
 
-    folder = Path(args.out or (DEFAULT_NATIVE_DIR if args.native else DEFAULT_FMU_DIR))
-    paths = build(folder, native=args.native, cache_dir=Path(args.cache_dir))
+    if args.fmi_version != "2" and not args.native:
+        raise UsageError("--fmi-version applies to --native (the pythonfmu FMUs are FMI 2.0)")
+    out = Path(args.out) if args.out else None  # default by kind and FMI version (cosim.study.fmu_sources)
+    paths = build(out, native=args.native, cache_dir=Path(args.cache_dir), fmi_version=args.fmi_version)
     for path in paths:
         print(path)
     return 0
@@ -90,7 +92,8 @@ def _prepare_fmus(args: argparse.Namespace, controllers: Sequence[str]) -> tuple
 
     requested = "native" if getattr(args, "native", False) else getattr(args, "fmu_kind", "auto")
     folder = Path(args.fmu_dir) if args.fmu_dir is not None else None
-    return prepare(requested, folder, controllers, Path(getattr(args, "cache_dir", DEFAULT_CACHE_DIR)))
+    return prepare(requested, folder, controllers, Path(getattr(args, "cache_dir", DEFAULT_CACHE_DIR)),
+                   fmi_version=int(getattr(args, "fmi_version", "2")))
 
 
 def _spec(args: argparse.Namespace, source, controller: str, fmus: tuple[Path, str]):
@@ -132,7 +135,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     controller_names([args.controller])
     fmus = _prepare_fmus(args, [args.controller])
     spec = _spec(args, source, args.controller, fmus)
-    label = f"{source.name}/{args.controller} ({fmus[1]})"
+    label = f"{source.name}/{args.controller} ({fmus[1]}" + (", FMI 3.0)" if fmus[1] == "native" and
+                                                            args.fmi_version == "3" else ")")
     record = _run(spec, Path(args.out), label)
     m = record.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
@@ -348,11 +352,14 @@ def cmd_synthesize(args: argparse.Namespace) -> int:
 def cmd_validate(args: argparse.Namespace) -> int:
     from fmpy.validation import validate_fmu
 
-    folder = Path(args.fmu_dir) if args.fmu_dir is not None else (DEFAULT_NATIVE_DIR if args.native
-                                                                    else DEFAULT_FMU_DIR)
+    from .study.fmu_sources import default_folder
+
+    folder = Path(args.fmu_dir) if args.fmu_dir is not None else default_folder(
+        "native" if args.native else "pythonfmu", int(args.fmi_version))
     files = [Path(f) for f in args.fmus] or sorted(folder.glob("*.fmu"))
     if not files:
-        build = "cosim build --native" if args.native else "cosim build"
+        build = ("cosim build --native" + (" --fmi-version 3" if args.fmi_version == "3" else "") if args.native
+                 else "cosim build")
         raise UsageError(f"no FMUs given and none found in {folder} (run '{build}' first)")
     bad = 0
     for f in files:
@@ -362,11 +369,23 @@ def cmd_validate(args: argparse.Namespace) -> int:
             problems = validate_fmu(str(f))
         except Exception as exc:  # a broken archive is a problem of that FMU, not a crash
             problems = [f"cannot be read: {exc}"]
-        print(f"{f}: {'ok' if not problems else f'{len(problems)} problem(s)'}")
+        version = _fmi_version_of(f)
+        verdict = "ok" if not problems else f"{len(problems)} problem(s)"
+        print(f"{f}: {verdict}" + (f" (FMI {version})" if version else ""))
         for p in problems:
             print(f"  - {p}")
         bad += bool(problems)
     return 1 if bad else 0
+
+
+def _fmi_version_of(fmu: Path) -> str | None:
+    """The fmiVersion of an FMU's modelDescription, None if it cannot be read."""
+    try:
+        from fmpy import read_model_description
+
+        return str(read_model_description(str(fmu), validate=False).fmiVersion)
+    except Exception:  # noqa: BLE001 -- validation reports the problem
+        return None
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -382,6 +401,9 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default=None, help="output folder (default build/fmus; with --native build/native)")
     p.add_argument("--native", action="store_true",
                    help="build the native (C, Python-free) FMUs instead, with the system C compiler")
+    p.add_argument("--fmi-version", choices=["2", "3", "both"], default="2",
+                   help="with --native: FMI 2.0 (default, build/native), the FMI 3.0 twins (build/native3), or both "
+                        "(with --out: the twins in OUT/fmi3)")
     p.add_argument("--cache-dir", default=str(DEFAULT_CACHE_DIR), help="synthesis cache (default build/synthesis)")
     p.set_defaults(func=cmd_build)
 
@@ -389,9 +411,11 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("--fmu-kind", choices=["auto", "native", "pythonfmu"], default="auto",
                        help="native (C) or pythonfmu FMUs; auto (default): native when a C compiler is there")
         p.add_argument("--native", action="store_true", help="the same as --fmu-kind native")
+        p.add_argument("--fmi-version", choices=["2", "3"], default="2",
+                       help="of the native FMUs: FMI 2.0 (default) or their FMI 3.0 twins (build/native3)")
         p.add_argument("--fmu-dir", default=None,
-                       help="folder of the FMUs (built if missing or stale; default build/native or build/fmus "
-                            "by kind; a folder of cosim build keeps its kind)")
+                       help="folder of the FMUs (built if missing or stale; default build/native, build/native3 or "
+                            "build/fmus by kind; a folder of cosim build keeps its kind)")
 
     def run_options(p: argparse.ArgumentParser) -> None:
         fmu_options(p)
@@ -449,8 +473,10 @@ def make_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", help="validate FMUs with fmpy (non-zero exit on any problem)")
     p.add_argument("fmus", nargs="*", help="FMU files (default: every FMU in --fmu-dir, or --native-dir with --native)")
     p.add_argument("--fmu-dir", default=None,
-                   help="folder of the FMUs (default build/fmus, with --native build/native)")
+                   help="folder of the FMUs (default build/fmus, with --native build/native or build/native3)")
     p.add_argument("--native", action="store_true", help="validate the native FMUs (default folder build/native)")
+    p.add_argument("--fmi-version", choices=["2", "3"], default="2",
+                   help="with --native: the FMI 2.0 FMUs (default) or the FMI 3.0 twins (default folder build/native3)")
     p.set_defaults(func=cmd_validate)
     return parser
 

@@ -31,12 +31,13 @@ from plant.scenarios import builtin_scenarios
 from .car import ROAD_FMU, VEHICLE_FMU, CarFmus, fmu_kind
 from .spec import ScenarioSource
 
-__all__ = ["FMU_KINDS", "resolve_kind", "prepare", "build", "car_fmus", "fmu_kind", "folder_kind", "DEFAULT_FMU_DIR",
-           "DEFAULT_NATIVE_DIR", "DEFAULT_CACHE_DIR"]
+__all__ = ["FMU_KINDS", "resolve_kind", "prepare", "build", "car_fmus", "fmu_kind", "folder_kind", "default_folder",
+           "DEFAULT_FMU_DIR", "DEFAULT_NATIVE_DIR", "DEFAULT_NATIVE3_DIR", "DEFAULT_CACHE_DIR"]
 
 FMU_KINDS = ("auto", "native", "pythonfmu")
 DEFAULT_FMU_DIR = Path("build") / "fmus"
 DEFAULT_NATIVE_DIR = Path("build") / "native"
+DEFAULT_NATIVE3_DIR = Path("build") / "native3"  # the FMI 3.0 twins of the native FMUs (same file names)
 DEFAULT_CACHE_DIR = Path("build") / "synthesis"
 MANIFEST = "manifest.json"
 
@@ -50,10 +51,20 @@ def resolve_kind(requested: str) -> str:
     return "native" if (shutil.which("cc") or shutil.which("gcc")) else "pythonfmu"
 
 
-def _build(folder: Path, *, native: bool, if_stale: bool, cache_dir: Path = DEFAULT_CACHE_DIR) -> list[Path]:
-    command = [sys.executable, "-m", "fmus.build", "--out", str(folder), "--cache-dir", str(cache_dir)]
-    command += (["--native"] if native else []) + (["--if-stale"] if if_stale else [])
-    return _subprocess(command, folder, native)
+def default_folder(kind: str, fmi_version: int = 2) -> Path:
+    """The default folder of a kind: ``build/fmus``, ``build/native`` or, for the FMI 3.0 twins, ``build/native3``."""
+    if kind != "native":
+        return DEFAULT_FMU_DIR
+    return DEFAULT_NATIVE3_DIR if fmi_version == 3 else DEFAULT_NATIVE_DIR
+
+
+def _build(folder: Path | None, *, native: bool, if_stale: bool, cache_dir: Path = DEFAULT_CACHE_DIR,
+           fmi_version: int | str = 2) -> list[Path]:
+    command = [sys.executable, "-m", "fmus.build", "--cache-dir", str(cache_dir)]
+    command += ["--out", str(folder)] if folder is not None else []
+    command += (["--native", "--fmi-version", str(fmi_version)] if native else [])
+    command += ["--if-stale"] if if_stale else []
+    return _subprocess(command, folder or default_folder("native" if native else "pythonfmu"), native)
 
 
 def _subprocess(command: list[str], folder: Path, native: bool) -> list[Path]:
@@ -64,27 +75,31 @@ def _subprocess(command: list[str], folder: Path, native: bool) -> list[Path]:
     return [Path(line) for line in proc.stdout.split()]
 
 
-def build(folder: Path, *, native: bool, cache_dir: Path = DEFAULT_CACHE_DIR, if_stale: bool = False) -> list[Path]:
-    """Build every FMU of one kind into ``folder`` (``cosim build [--native]``); return their paths."""
-    return _build(folder, native=native, if_stale=if_stale, cache_dir=cache_dir)
+def build(folder: Path | None, *, native: bool, cache_dir: Path = DEFAULT_CACHE_DIR, if_stale: bool = False,
+          fmi_version: int | str = 2) -> list[Path]:
+    """Build every FMU of one kind into ``folder`` (default by kind and FMI version) — ``cosim build [--native
+    [--fmi-version 2|3|both]]``; return their paths."""
+    return _build(folder, native=native, if_stale=if_stale, cache_dir=cache_dir, fmi_version=fmi_version)
 
 
-def folder_kind(folder: Path) -> str | None:
-    """The kind of FMUs a folder made by ``cosim build`` holds (its manifest), None for another folder."""
+def folder_kind(folder: Path) -> tuple[str, int] | None:
+    """The kind and FMI version of the FMUs a folder made by ``cosim build`` holds (its manifest), None for
+    another folder."""
     try:
-        return "native" if json.loads((folder / MANIFEST).read_text()).get("native", False) else "pythonfmu"
+        manifest = json.loads((folder / MANIFEST).read_text())
     except (OSError, ValueError):
         return None
+    return ("native" if manifest.get("native", False) else "pythonfmu"), int(manifest.get("fmi_version", 2))
 
 
 def prepare(requested: str, folder: Path | None, controllers: Sequence[str],
-            cache_dir: Path = DEFAULT_CACHE_DIR) -> tuple[Path, str]:
+            cache_dir: Path = DEFAULT_CACHE_DIR, fmi_version: int = 2) -> tuple[Path, str]:
     """The folder and kind of a run's FMUs, with what the run needs built from the current sources.
 
-    ``folder`` None takes the default folder of the kind (``auto``: native when a C compiler is there).  A
-    folder made by ``cosim build`` keeps the kind its manifest says (``--fmu-kind`` must not contradict it) and is
-    rebuilt when the sources changed; a folder of FMUs from elsewhere (no manifest) is used as it is; missing
-    FMUs are built.
+    ``folder`` None takes the default folder of the kind (``auto``: native when a C compiler is there) and FMI
+    version (``fmi_version`` 3: the FMI 3.0 twins of the native FMUs).  A folder made by ``cosim build`` keeps
+    the kind and version its manifest says (``--fmu-kind`` must not contradict it) and is rebuilt when the
+    sources changed; a folder of FMUs from elsewhere (no manifest) is used as it is; missing FMUs are built.
 
     Raises
     ------
@@ -92,21 +107,23 @@ def prepare(requested: str, folder: Path | None, controllers: Sequence[str],
         A kind that contradicts the folder's, or a failed build (one line).
     """
     kind = resolve_kind(requested)
+    if fmi_version == 3 and kind != "native":
+        raise ConfigurationError("--fmi-version 3 needs the native FMUs (the pythonfmu FMUs are FMI 2.0)")
     if folder is None:
-        folder = DEFAULT_NATIVE_DIR if kind == "native" else DEFAULT_FMU_DIR
+        folder = default_folder(kind, fmi_version)
     has = folder_kind(folder)
     if has is not None:
-        if requested != "auto" and has != kind:
-            raise ConfigurationError(f"{folder} holds {has} FMUs, not {kind} ones (give another --fmu-dir)")
-        kind = has
-        _build(folder, native=kind == "native", if_stale=True, cache_dir=cache_dir)
+        if requested != "auto" and has[0] != kind:
+            raise ConfigurationError(f"{folder} holds {has[0]} FMUs, not {kind} ones (give another --fmu-dir)")
+        kind, fmi_version = has
+        _build(folder, native=kind == "native", if_stale=True, cache_dir=cache_dir, fmi_version=fmi_version)
     wanted = [ROAD_FMU, VEHICLE_FMU] + [CONTROLLERS[c].model_identifier for c in controllers]
     if any(not (folder / f"{n}.fmu").is_file() for n in wanted):
         if has is None and any(folder.glob("*.fmu")):
             missing = [n for n in wanted if not (folder / f"{n}.fmu").is_file()]
             raise ConfigurationError(f"{folder} has no {missing[0]}.fmu (and no manifest.json of cosim build)")
-        _build(folder, native=kind == "native", if_stale=False, cache_dir=cache_dir)
-        kind = folder_kind(folder) or kind
+        _build(folder, native=kind == "native", if_stale=False, cache_dir=cache_dir, fmi_version=fmi_version)
+        kind = (folder_kind(folder) or (kind, fmi_version))[0]
     return folder, kind
 
 
@@ -134,10 +151,11 @@ def car_fmus(source: ScenarioSource, controller: str, *, kind: str, folder: Path
     builtin = source.path is not None and source.path.resolve() in {p.resolve() for p in builtin_scenarios().values()}
     if builtin and not contact:
         return fmus
-    return replace(fmus, road=_scenario_road(source, folder, contact))
+    version = (folder_kind(folder) or ("native", 2))[1]
+    return replace(fmus, road=_scenario_road(source, folder, contact, version))
 
 
-def _scenario_road(source: ScenarioSource, native_dir: Path, contact: Mapping[str, str]) -> Path:
+def _scenario_road(source: ScenarioSource, native_dir: Path, contact: Mapping[str, str], fmi_version: int) -> Path:
     """A native Road for one scenario file (and contact length), built once and kept by digest."""
     key = hashlib.sha256((source.text + json.dumps(sorted(contact.items()))).encode()).hexdigest()[:16]
     stem = "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in source.name)[:40] or "scenario"
@@ -147,7 +165,8 @@ def _scenario_road(source: ScenarioSource, native_dir: Path, contact: Mapping[st
         folder.mkdir(parents=True, exist_ok=True)
         scenario_file = folder / "scenario.toml"
         scenario_file.write_text(source.text)
-        command = [sys.executable, "-m", "fmus.native", "--road-scenario", str(scenario_file), "--out", str(folder)]
+        command = [sys.executable, "-m", "fmus.native", "--road-scenario", str(scenario_file), "--out", str(folder),
+                   "--fmi-version", str(fmi_version)]
         for value in contact.values():
             command += ["--param", f"contact_length={value}"]
         _subprocess(command, folder, native=True)

@@ -42,6 +42,7 @@ C_DIR = Path(__file__).resolve().parent / "plant_c"
 VEHICLE_ID = "Vehicle"
 ROAD_ID = "Road"
 #: the C sources of each FMU (compiled together) and the headers they include
+FMI2_GLUE = "plant_fmi2.c"  # the FMI 2.0 implementation; an FMI 3.0 twin wraps it (fmus.native.fmi3)
 VEHICLE_SOURCES = ("plant_fmi2.c", "vehicle_fmu.c", "vehicle_model.c")
 ROAD_SOURCES = ("plant_fmi2.c", "road_fmu.c", "road_model.c", "vehicle_model.c")
 VEHICLE_HEADERS = ("plant_fmu.h", "vehicle_fmu.h", "vehicle_model.h")
@@ -263,7 +264,7 @@ def _c_files(names: Iterable[str]) -> dict[str, bytes]:
 
 def _package(identifier: str, description: str, variables: list[Variable], sources: Sequence[str],
              headers: Sequence[str], extra: Mapping[str, int], adapter: str, resources: Mapping[str, bytes],
-             out_dir: Path, cc: str | None) -> Path:
+             out_dir: Path, cc: str | None, fmi_version: int = 2) -> Path:
     files = _c_files((*sources, *headers))
     files["sources/plant_params.h"] = plant_params_header().encode()
     data_digest = hashlib.sha256(b"".join(hashlib.sha256(resources[k]).digest() + k.encode()
@@ -283,16 +284,24 @@ def _package(identifier: str, description: str, variables: list[Variable], sourc
                 path = work / name
                 path.parent.mkdir(parents=True, exist_ok=True)
                 path.write_bytes(data)
-        binary = work / "binaries" / PLATFORM / f"{identifier}.so"
-        compile_sources(work / "sources", sources, binary, cc=cc)
-        files[f"binaries/{PLATFORM}/{binary.name}"] = binary.read_bytes()
+        compiled, platform = tuple(sources), PLATFORM
+        if fmi_version == 3:  # the FMI 3.0 twin: the FMI 2.0 implementation wrapped (fmus.native.fmi3)
+            from .package import PLATFORM3, _fmi3_twin
+
+            files, compiled = _fmi3_twin(files, identifier, work, wrapped_sources=tuple(sources),
+                                         wrapped_glue=FMI2_GLUE)
+            platform = PLATFORM3
+        binary = work / "binaries" / platform / f"{identifier}.so"
+        compile_sources(work / "sources", compiled, binary, cc=cc)
+        files[f"binaries/{platform}/{binary.name}"] = binary.read_bytes()
     out_dir.mkdir(parents=True, exist_ok=True)
     dest = out_dir / f"{identifier}.fmu"
     _zip(dest, files)
     return dest
 
 
-def build_vehicle_fmu(out_dir: str | Path, *, params: VehicleParams | None = None, cc: str | None = None) -> Path:
+def build_vehicle_fmu(out_dir: str | Path, *, params: VehicleParams | None = None, cc: str | None = None,
+                      fmi_version: int = 2) -> Path:
     """Compile and package the native Vehicle FMU; return ``out_dir/Vehicle.fmu``.
 
     Parameters
@@ -303,6 +312,8 @@ def build_vehicle_fmu(out_dir: str | Path, *, params: VehicleParams | None = Non
         The parameters' start values (default ``plant/vehicle.toml``); every parameter stays settable.
     cc
         C compiler (default ``cc`` or ``gcc`` on PATH).
+    fmi_version
+        2, or 3 for the FMI 3.0 twin (the same C, wrapped by ``templates/fmi3_glue.c``).
     """
     params = params or load_params()
     variables = vehicle_variables(params)
@@ -312,7 +323,7 @@ def build_vehicle_fmu(out_dir: str | Path, *, params: VehicleParams | None = Non
              "VEHICLE_VR_PARAMS": index[parameter_names()[0]], "VEHICLE_VR_MAX_STEP": index["max_step"],
              "VEHICLE_B_ACTIVE_ARB": booleans.index("active_arb"), "VEHICLE_B_TWO_TRACK": booleans.index("two_track")}
     return _package(VEHICLE_ID, VEHICLE_DESCRIPTION, variables, VEHICLE_SOURCES, VEHICLE_HEADERS, extra,
-                    "vehicle_fmu.h", {}, Path(out_dir), cc)
+                    "vehicle_fmu.h", {}, Path(out_dir), cc, fmi_version)
 
 
 def _builtin_scenarios() -> dict[str, Path]:
@@ -361,7 +372,7 @@ def road_resources(files: Mapping[str, Path], params: VehicleParams) -> tuple[di
 
 
 def build_road_fmu(out_dir: str | Path, scenarios: Iterable[str | os.PathLike[str]] | None = None, *,
-                   params: VehicleParams | None = None, cc: str | None = None) -> Path:
+                   params: VehicleParams | None = None, cc: str | None = None, fmi_version: int = 2) -> Path:
     """Compile and package the native Road FMU for some scenarios; return ``out_dir/Road.fmu``.
 
     Parameters
@@ -377,6 +388,8 @@ def build_road_fmu(out_dir: str | Path, scenarios: Iterable[str | os.PathLike[st
         ``contact_length``, which the FMU then requires.
     cc
         C compiler.
+    fmi_version
+        2, or 3 for the FMI 3.0 twin.
     """
     params = params or load_params()
     files = scenario_files(scenarios)
@@ -388,12 +401,12 @@ def build_road_fmu(out_dir: str | Path, scenarios: Iterable[str | os.PathLike[st
     extra = {"ROAD_VR_OUTPUTS": index[ROAD_OUTPUTS[0]], "ROAD_VR_YAW_RATE": index["yaw_rate"],
              "ROAD_VR_PARAMS": index[parameter_names()[0]]}
     return _package(ROAD_ID, ROAD_DESCRIPTION, variables, ROAD_SOURCES, ROAD_HEADERS, extra, "road_fmu.h",
-                    resources, Path(out_dir), cc)
+                    resources, Path(out_dir), cc, fmi_version)
 
 
 def build_native_plant(out_dir: str | Path, scenarios: Iterable[str | os.PathLike[str]] | None = None, *,
                        params: VehicleParams | None = None, cross_check: bool = True,
-                       cc: str | None = None) -> list[Path]:
+                       cc: str | None = None, fmi_version: int = 2) -> list[Path]:
     """Build the native ``Vehicle.fmu`` and ``Road.fmu`` into ``out_dir`` (the pythonfmu FMUs' file names).
 
     Parameters
@@ -406,14 +419,16 @@ def build_native_plant(out_dir: str | Path, scenarios: Iterable[str | os.PathLik
         Start values of the vehicle parameters (default ``plant/vehicle.toml``).
     cross_check
         Also write the FMI cross-check files (``<Name>_in.csv``, ``_ref.csv``, ``_ref.opt``, ``_ReadMe.md``).
+    fmi_version
+        2, or 3 for the FMI 3.0 twins.
 
     Returns
     -------
     list of Path
         ``[out_dir/Vehicle.fmu, out_dir/Road.fmu]``.
     """
-    paths = [build_vehicle_fmu(out_dir, params=params, cc=cc),
-             build_road_fmu(out_dir, scenarios, params=params, cc=cc)]
+    paths = [build_vehicle_fmu(out_dir, params=params, cc=cc, fmi_version=fmi_version),
+             build_road_fmu(out_dir, scenarios, params=params, cc=cc, fmi_version=fmi_version)]
     if cross_check:
         from fmus.cross_check import write_cross_checks
 
