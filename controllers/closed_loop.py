@@ -53,7 +53,8 @@ def simulate_closed_loop(controller: Controller, scenario: Scenario, params: Veh
     """
     stop = scenario.duration_s if stop_time is None else stop_time
     n = int(round(stop / step_size))
-    road = RoadGenerator(scenario, wheelbase_m=params.wheelbase, contact_length_m=params.contact_length)
+    road = RoadGenerator(scenario, wheelbase_m=params.wheelbase, contact_length_m=params.contact_length,
+                         stop_time_s=stop)
     manoeuvre = Manoeuvre.for_vehicle(scenario, params)
     car = EvaluationVehicle(params, active_arb=active_arb, two_track=scenario.two_track)
     controller.reset()

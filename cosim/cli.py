@@ -108,22 +108,31 @@ def _spec(args: argparse.Namespace, source, controller: str, fmus: tuple[Path, s
     files = car_fmus(source, controller, kind=kind, folder=folder, params=params)
     step = args.step_size if args.step_size is not None else SAMPLE_TIME_S
     return make_run_spec(source, controller, files, step_size=step, stop_time=args.stop_time, params=params,
-                         algorithm=getattr(args, "algorithm", "gauss-seidel"))
+                         algorithm=getattr(args, "algorithm", "gauss-seidel"),
+                         max_steps=args.max_steps)
 
 
-def _run(spec, out_dir: Path | None, label: str):
-    """Run one specification with a progress bar."""
+def _run(spec, out_dir: Path | None, label: str, stop):
+    """Run one specification with a progress bar that also honours a requested stop (Ctrl-C, SIGTERM)."""
     from .study.experiment import run
 
     update, close = _progress_bar(spec.stop_time, label)
     try:
-        return run(spec, out_dir=out_dir, progress=update)
+        return run(spec, out_dir=out_dir, progress=stop.guard(update))
     finally:
         close()
 
 
+def _stopped(stop, where: Path) -> int:
+    """The one line and the exit status of a command stopped by a signal."""
+    print(f"cosim: {stop.description}: stopped; partial results kept in {where}", file=sys.stderr)
+    return stop.exit_code
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    from .study.outputs import prepare_output_folder
     from .study.spec import controller_names, load_scenario_source
+    from .study.stopping import StopSignals
 
     if args.ssp is not None:
         if args.scenario is not None or args.controller is not None:
@@ -133,11 +142,15 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise UsageError("give --scenario and --controller (or --ssp FILE.ssp)")
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
+    out = prepare_output_folder(Path(args.out))  # before any build or simulation
     fmus = _prepare_fmus(args, [args.controller])
     spec = _spec(args, source, args.controller, fmus)
     label = f"{source.name}/{args.controller} ({fmus[1]}" + (", FMI 3.0)" if fmus[1] == "native" and
                                                             args.fmi_version == "3" else ")")
-    record = _run(spec, Path(args.out), label)
+    with StopSignals() as stop:
+        record = _run(spec, out, label, stop)
+    if stop.requested:
+        return _stopped(stop, out)
     m = record.metrics
     print(f"{source.name} / {args.controller}: roll {m['rms']['roll_deg']:.4g} deg rms, "
           f"W_k vertical {m['iso2631']['vertical_acc_wk_m_s2']:.4g} m/s2, "
@@ -158,33 +171,41 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
     from .master.execution import simulate_system
     from .master.results import write_csv
     from .master.ssp import load_ssp
+    from .study.outputs import clear_run_files, prepare_output_folder
+    from .study.spec import check_time_grid
+    from .study.stopping import StopSignals
 
     if args.param:
         raise UsageError("--param does not apply to --ssp runs (the archive's parameter bindings are used)")
     path = Path(args.ssp)
     if not path.is_file():
         raise UsageError(f"no such file: {path}")
+    out = prepare_output_folder(Path(args.out))
     unpack = tempfile.mkdtemp(prefix="cosim_ssp_")
     try:
-        system, step, stop = load_ssp(path, unpack_dir=unpack)
-        step = args.step_size if args.step_size is not None else (step if step is not None else SAMPLE_TIME_S)
-        stop = args.stop_time if args.stop_time is not None else stop
-        if stop is None:
-            raise UsageError(f"{path} has no DefaultExperiment stopTime; give --stop-time")
-        update, close = _progress_bar(stop, path.name)
-        try:
-            run = simulate_system(system, stop_time=stop, step_size=step, algorithm=args.algorithm,
-                                  names="prefixed", progress=update)
-        finally:
-            close()
+        with StopSignals() as signals:
+            system, step, stop = load_ssp(path, unpack_dir=unpack)
+            step = args.step_size if args.step_size is not None else (step if step is not None else SAMPLE_TIME_S)
+            stop = args.stop_time if args.stop_time is not None else stop
+            if stop is None:
+                raise UsageError(f"{path} has no DefaultExperiment stopTime; give --stop-time")
+            check_time_grid(step, stop, max_steps=args.max_steps, where=f"{path}: ")
+            update, close = _progress_bar(stop, path.name)
+            try:
+                run = simulate_system(system, stop_time=stop, step_size=step, algorithm=args.algorithm,
+                                      names="prefixed", progress=signals.guard(update))
+            finally:
+                close()
     finally:
         shutil.rmtree(unpack, ignore_errors=True)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    clear_run_files(out)
     if run.samples is not None:
         write_csv(out / "result.csv", run.samples, partial=run.partial, error=run.error)
     print(f"{path.name}: {len(system.components)} components, {len(system.connections)} connections, "
           f"{run.simulated_time_s:g} s in steps of {step:g} s -> {out / 'result.csv'}")
+    if signals.requested:
+        return _stopped(signals, out)
     if run.error:
         print(f"cosim: error: {run.error} (partial results written to {out})", file=sys.stderr)
         return 1
@@ -194,8 +215,10 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
 def cmd_export_ssp(args: argparse.Namespace) -> int:
     """Write the car system of a scenario and controller as an SSP 1.0 archive."""
     from .master.ssp import export_ssp
+    from .study.outputs import prepare_output_file
     from .study.spec import controller_names, load_scenario_source
 
+    prepare_output_file(Path(args.out), "OUT.ssp")
     source = load_scenario_source(args.scenario)
     controller_names([args.controller])
     spec = _spec(args, source, args.controller, _prepare_fmus(args, [args.controller]))
@@ -207,27 +230,38 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 def cmd_compare(args: argparse.Namespace) -> int:
     from .master.results import to_json, write_json
+    from .study.outputs import prepare_output_folder, run_folder
     from .study.record import RunRecord
     from .study.report import comparison_json, write_comparison_report
     from .study.report.readme import table_from_comparison
     from .study.spec import controller_names, load_scenario_source
+    from .study.stopping import StopSignals
 
     sources = [load_scenario_source(s) for s in (args.scenario or _builtin_names())]
     controllers = controller_names(args.controller)
+    out = prepare_output_folder(Path(args.out))  # before any build or simulation
     fmus = _prepare_fmus(args, controllers)
     specs = [_spec(args, source, controller, fmus) for source in sources for controller in controllers]
-    out = Path(args.out)
+    folders = [run_folder(out, spec.scenario_name, spec.controller.name) for spec in specs]
+    if len(set(folders)) < len(folders):
+        raise UsageError("two scenarios have the same name (their run folders would clash)")
     records: list[RunRecord] = []
     failed: list[str] = []
-    for spec in specs:
-        name = f"{spec.scenario_name}/{spec.controller.name}"
-        record = _run(spec, out / spec.scenario_name / spec.controller.name, name)
-        records.append(record)
-        status = "PARTIAL: " + record.error if record.error else "ok"
-        wall = record.metrics["run"]["wall_time_s"]
-        print(f"{spec.scenario_name:<12} {spec.controller.name:<10} {wall:6.1f} s wall  {status}")
-        if record.error:
-            failed.append(f"{name}: {record.error}")
+    with StopSignals() as stop:
+        for spec, folder in zip(specs, folders):
+            name = f"{spec.scenario_name}/{spec.controller.name}"
+            record = _run(spec, folder, name, stop)
+            records.append(record)
+            if stop.requested:
+                break
+            status = "PARTIAL: " + record.error if record.error else "ok"
+            wall = record.metrics["run"]["wall_time_s"]
+            print(f"{spec.scenario_name:<12} {spec.controller.name:<10} {wall:6.1f} s wall  {status}")
+            if record.error:
+                failed.append(f"{name}: {record.error}")
+    if stop.requested:  # the runs so far are on disk; no comparison of an unfinished set
+        return _stopped(stop, out)
+    out.mkdir(parents=True, exist_ok=True)
     designs = _design_summaries(controllers)
     summary = comparison_json(records)
     summary["designs"] = designs
@@ -391,6 +425,7 @@ def _fmi_version_of(fmu: Path) -> str | None:
 # ---------------------------------------------------------------------------------------------------
 def make_parser() -> argparse.ArgumentParser:
     """The argument parser (subcommands mirror the functions they call)."""
+    from .study.spec import MAX_STEPS
     parser = _Parser(prog="cosim", description="Semi-active damper + active ARB ride-comfort co-simulation")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
@@ -425,6 +460,8 @@ def make_parser() -> argparse.ArgumentParser:
         p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                        help="parameter override, e.g. mass=2400 or vehicle.k_t=250000 (repeatable)")
         p.add_argument("--algorithm", choices=["gauss-seidel", "jacobi"], default="gauss-seidel")
+        p.add_argument("--max-steps", type=int, default=MAX_STEPS,
+                       help=f"refuse runs of more communication steps (default {MAX_STEPS:,})")
         p.add_argument("--out", required=True, help="output folder")
 
     p = sub.add_parser("run", help="run one scenario with one controller, or the system of an SSP archive")
@@ -447,6 +484,8 @@ def make_parser() -> argparse.ArgumentParser:
                    help="communication step [s] stored in the archive")
     p.add_argument("--stop-time", type=_positive_float("--stop-time"), default=None,
                    help="stop time [s] of the default experiment (default: scenario duration)")
+    p.add_argument("--max-steps", type=int, default=MAX_STEPS,
+                   help=f"refuse archives of more communication steps (default {MAX_STEPS:,})")
     p.set_defaults(func=cmd_export_ssp)
 
     p = sub.add_parser("compare", help="run every scenario with every controller and write the report")
@@ -506,8 +545,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, CosimError, ScenarioError, ParameterError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("cosim: error: interrupted", file=sys.stderr)
+    except OSError as exc:  # writing results failed (full disk, permissions): what was written is kept
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"cosim: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:  # outside a run (a second Ctrl-C, or while building)
+        print("cosim: interrupted", file=sys.stderr)
         return 130
 
 

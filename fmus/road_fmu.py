@@ -8,6 +8,7 @@ steering-driven sine with dwell takes its amplitude from a simulated slowly incr
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from pythonfmu import Fmi2Causality, Fmi2Variability, String
@@ -41,6 +42,11 @@ class Road(ProjectSlave):
                                       description="TOML text of the scenario (plant.scenario schema)"))
         self._road: RoadGenerator | None = None
         self._manoeuvre: Manoeuvre | None = None
+        self._stop_time: float | None = None
+
+    def setup_experiment(self, start_time: float, stop_time: float | None, tolerance: float | None) -> None:
+        # the road is tabulated only as far as the car drives (plant.road.RoadGenerator's stop_time_s)
+        self._stop_time = float(stop_time) if stop_time is not None and math.isfinite(stop_time) else None
 
     def exit_initialization_mode(self) -> None:
         try:
@@ -48,7 +54,8 @@ class Road(ProjectSlave):
         except ParameterError as exc:
             raise ValueError(f"invalid vehicle parameter: {exc}") from None
         scenario = parse_scenario(self.scenario, source="scenario parameter")
-        self._road = RoadGenerator(scenario, wheelbase_m=p.wheelbase, contact_length_m=p.contact_length)
+        self._road = RoadGenerator(scenario, wheelbase_m=p.wheelbase, contact_length_m=p.contact_length,
+                                   stop_time_s=self._stop_time)
         self._manoeuvre = Manoeuvre.for_vehicle(scenario, p)
         self._speed = [scenario.speed_m_s]
         self._publish(0.0)

@@ -228,6 +228,10 @@ class RoadProfile:
         An ISO 8608 random road added to the features (:func:`iso8608_tracks`).
     track : {"left", "right"}, default "left"
         Which of the random road's two tracks this profile is.
+    reach_m : float, optional
+        The farthest distance the wheels will be sampled at (a run's speed times its stop time): the table ends
+        there, so its memory grows with the distance driven, not with the features' length.  Heights and slopes
+        up to ``reach_m`` are bit for bit those of the whole table; beyond it the profile reads as if it ended.
 
     Attributes
     ----------
@@ -238,7 +242,8 @@ class RoadProfile:
     """
 
     def __init__(self, features: Sequence[RoadFeature], *, contact_length_m: float = 0.2,
-                 dx_m: float = 0.001, random: RandomRoad | None = None, track: str = "left") -> None:
+                 dx_m: float = 0.001, random: RandomRoad | None = None, track: str = "left",
+                 reach_m: float | None = None) -> None:
         if not (contact_length_m > 0.0 and math.isfinite(contact_length_m)):
             raise ValueError(f"contact_length_m must be a positive number, got {contact_length_m!r}")
         if not (dx_m > 0.0 and math.isfinite(dx_m)):
@@ -268,12 +273,14 @@ class RoadProfile:
         starts = [f.start_m for f in self.features] + ([random.start_m] if random is not None else [])
         ends = [f.end_m for f in self.features] + ([random.end_m] if random is not None else [])
         first, last = min(starts), max(ends)
+        table_end = last if reach_m is None else min(last, max(reach_m, first))  # the second pass near the
+        # table's end pads with height_after_m: its values differ only beyond table_end + L / 2
         self.x0_m = first - L - 4.0 * dx                      # z_e = 0 exactly up to first - L
         offset = 0
         if random is not None:                                # align the grid with the random road's samples
             offset = math.ceil((random.start_m - self.x0_m) / dx - 1e-9)
             self.x0_m = random.start_m - offset * dx
-        count = int(math.ceil((last + L + 4.0 * dx - self.x0_m) / dx)) + 1
+        count = int(math.ceil((table_end + L + 4.0 * dx - self.x0_m) / dx)) + 1
         x = self.x0_m + dx * np.arange(count)
         # z_1, the fixed-footprint mean, exactly from the closed-form integral of the raw profile (steps included);
         # z_e, its mean again, by the trapezoidal rule on the grid (z_1 is continuous: O(dx²), exact where linear).
@@ -350,6 +357,9 @@ class RoadGenerator:
         Tyre contact length of the enveloping filter [m] (:class:`RoadProfile`).
     dx_m : float, default 0.001
         Grid spacing [m].
+    stop_time_s : float, optional
+        The run's stop time [s]: the profiles are tabulated only as far as the car drives (``RoadProfile``'s
+        ``reach_m``); None tabulates every feature.
 
     Notes
     -----
@@ -360,20 +370,21 @@ class RoadGenerator:
     OUTPUTS: tuple[str, ...] = tuple(ROAD_Z + ROAD_V)
 
     def __init__(self, scenario: Scenario, *, wheelbase_m: float, contact_length_m: float = 0.2,
-                 dx_m: float = 0.001) -> None:
+                 dx_m: float = 0.001, stop_time_s: float | None = None) -> None:
         if not (wheelbase_m > 0.0 and math.isfinite(wheelbase_m)):
             raise ValueError(f"wheelbase_m must be a positive number, got {wheelbase_m!r}")
         self.speed_m_s = scenario.speed_m_s
         self.wheelbase_m = float(wheelbase_m)
         self.delay_s = self.wheelbase_m / self.speed_m_s
         random = scenario.road.random
+        reach = None if stop_time_s is None else self.speed_m_s * stop_time_s + 1.0  # 1 m beyond the front axle
         self.left = RoadProfile(scenario.road.left, contact_length_m=contact_length_m, dx_m=dx_m, random=random,
-                                track="left")
+                                track="left", reach_m=reach)
         if scenario.road.right == scenario.road.left and random is None:
             self.right = self.left
         else:
             self.right = RoadProfile(scenario.road.right, contact_length_m=contact_length_m, dx_m=dx_m,
-                                     random=random, track="right")
+                                     random=random, track="right", reach_m=reach)
 
     def sample(self, t: float) -> list[float]:
         """Road heights and velocities at time ``t`` [s].

@@ -80,8 +80,9 @@ class _Table:
                 raise self.fail(name, f"unknown key (expected one of: {', '.join(sorted(allowed))})")
 
     def number(self, name: str, default: Any = _MISSING, *, minimum: float | None = None,
-               strict: bool = False) -> float:
-        """A finite number (int or float, not bool); ``minimum`` with ``strict`` means ``> minimum``."""
+               strict: bool = False, maximum: float | None = None, why: str = "") -> float:
+        """A finite number (int or float, not bool); ``minimum`` with ``strict`` means ``> minimum``; ``maximum``
+        (inclusive) bounds the physically meaningful range, ``why`` says where the bound comes from."""
         if name not in self.data:
             if default is _MISSING:
                 raise self.fail(name, "missing")
@@ -97,6 +98,9 @@ class _Table:
             raise self.fail(name, f"must be {kind}, got {_describe(value)}")
         if minimum is not None and (value <= minimum if strict else value < minimum):
             raise self.fail(name, f"must be {kind}, got {_describe(value)}")
+        if maximum is not None and abs(value) > maximum:
+            bound = f"at most {maximum:g}" if minimum is not None and minimum >= 0 else f"within ±{maximum:g}"
+            raise self.fail(name, f"must be {bound}{' (' + why + ')' if why else ''}, got {_describe(value)}")
         return float(value)
 
     def integer(self, name: str, default: Any = _MISSING, *, minimum: int | None = None) -> int:
@@ -141,6 +145,15 @@ class _Table:
         return [_Table(v, f"{self.key(name)}[{i}]", self.source) for i, v in enumerate(value)]
 
 
+# Physical and practical ranges (a scenario outside them is refused, naming the key and the range).
+MAX_ROAD_M = 10_000.0       # m: the road is tabulated every millimetre, so its length costs memory
+_ROAD_WHY = "roads are tabulated every mm up to 10 km"
+MAX_HEIGHT_M = 0.5          # m: a bump, step or pothole a car drives over
+MAX_SPEED_KMH = 300.0       # km/h
+MAX_DURATION_S = 86_400.0   # s: one day
+MAX_A_Y_M_S2 = 15.0         # m/s^2: about 1.5 g, beyond any tyre's grip
+MAX_A_X_M_S2 = 15.0         # m/s^2
+
 # Keys of each road feature type, besides "type" (Tables 6.5 and 6.9).
 _FEATURE_KEYS: dict[str, tuple[str, ...]] = {
     "ramp": ("start_m", "length_m", "height_m"),
@@ -154,9 +167,12 @@ def _feature(t: _Table) -> RoadFeature:
         t.only(("type",) + tuple({k for keys in _FEATURE_KEYS.values() for k in keys}))
     kind = t.string("type", choices=FEATURE_TYPES, what="feature type")
     t.only(("type",) + _FEATURE_KEYS[kind])
-    start = t.number("start_m", minimum=0.0)
-    height = t.number("height_m")
-    length = t.number("length_m", minimum=0.0, strict=True) if kind != "step" else 0.0
+    start = t.number("start_m", minimum=0.0, maximum=MAX_ROAD_M, why=_ROAD_WHY)
+    height = t.number("height_m", maximum=MAX_HEIGHT_M, why="a road feature under a car")
+    length = (t.number("length_m", minimum=0.0, strict=True, maximum=MAX_ROAD_M, why=_ROAD_WHY)
+              if kind != "step" else 0.0)
+    if start + length > MAX_ROAD_M:
+        raise t.fail("length_m", f"the feature ends at {start + length:g} m, beyond {MAX_ROAD_M:g} m ({_ROAD_WHY})")
     return RoadFeature(type=kind, start_m=start, height_m=height, length_m=length)
 
 
@@ -171,8 +187,11 @@ def _random_road(t: _Table | None) -> RandomRoad | None:
     t.string("type", choices=RANDOM_ROAD_TYPES, what="random road type")
     road_class = t.string("class", choices=ISO8608_CLASSES, what="ISO 8608 road class")
     seed = t.integer("seed", minimum=0)
-    start = t.number("start_m", 0.0, minimum=0.0)
-    length = t.number("length_m", minimum=0.0, strict=True)
+    start = t.number("start_m", 0.0, minimum=0.0, maximum=MAX_ROAD_M, why=_ROAD_WHY)
+    length = t.number("length_m", minimum=0.0, strict=True, maximum=MAX_ROAD_M, why=_ROAD_WHY)
+    if start + length > MAX_ROAD_M:
+        raise t.fail("length_m", f"the random road ends at {start + length:g} m, beyond {MAX_ROAD_M:g} m "
+                                 f"({_ROAD_WHY})")
     fade = t.number("fade_m", 5.0, minimum=0.0)
     if 2.0 * fade > length:
         raise t.fail("fade_m", f"the fades in and out ({fade:g} m each) do not fit in length_m = {length:g}")
@@ -216,6 +235,10 @@ def _lateral(t: _Table | None, speed_m_s: float) -> Lateral:
             direction=t.string("direction", "left", choices=DIRECTIONS, what="direction"),
             drive=t.string("drive", "a_y", choices=DRIVES, what="drive"),
         )
+        a_y = speed_m_s ** 2 / turn.radius_m
+        if a_y > MAX_A_Y_M_S2:
+            raise t.fail("radius_m", f"a turn of {turn.radius_m:g} m at {3.6 * speed_m_s:g} km/h needs a_y = "
+                                     f"{a_y:.3g} m/s^2, more than {MAX_A_Y_M_S2:g} (about 1.5 g, beyond any tyre)")
         # Each linear a_y ramp turns the heading by (v/R) * transition_s / 2; both together must fit the angle.
         transitions_deg = math.degrees(speed_m_s / turn.radius_m * turn.transition_s)
         if transitions_deg > turn.angle_deg:
@@ -243,7 +266,8 @@ def _longitudinal(t: _Table | None) -> Longitudinal:
         t.only(("type",))
         return NoLongitudinal()
     t.only(("type", "a_x_m_s2", "start_s"))
-    return ConstantLongitudinal(a_x_m_s2=t.number("a_x_m_s2"), start_s=t.number("start_s", 0.0, minimum=0.0))
+    return ConstantLongitudinal(a_x_m_s2=t.number("a_x_m_s2", maximum=MAX_A_X_M_S2, why="about 1.5 g"),
+                                start_s=t.number("start_s", 0.0, minimum=0.0))
 
 
 def read_scenario(text: str, source: str) -> Scenario:
@@ -257,12 +281,12 @@ def read_scenario(text: str, source: str) -> Scenario:
     name = top.string("name")
     if not name.strip():
         raise top.fail("name", "must be a non-empty string")
-    speed_kmh = top.number("speed_kmh", minimum=0.0, strict=True)
+    speed_kmh = top.number("speed_kmh", minimum=0.0, strict=True, maximum=MAX_SPEED_KMH, why="a road car")
     return Scenario(
         name=name,
         description=top.string("description", ""),
         speed_kmh=speed_kmh,
-        duration_s=top.number("duration_s", minimum=0.0, strict=True),
+        duration_s=top.number("duration_s", minimum=0.0, strict=True, maximum=MAX_DURATION_S, why="one day"),
         road=_road(top.table("road")),
         lateral=_lateral(top.table("lateral"), speed_kmh / 3.6),
         longitudinal=_longitudinal(top.table("longitudinal")),

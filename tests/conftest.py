@@ -21,6 +21,11 @@ from typing import Callable
 
 import pytest
 
+# pythonfmu from site-packages, imported before any test runs a pythonfmu FMU: such an FMU imports the copy of
+# pythonfmu it carries in resources/ (from a temporary folder deleted after the run), and a later in-process
+# build (FmuBuilder, fmus.build.build_fmu) through that stale copy would write FMUs without binaries
+import pythonfmu  # noqa: F401
+
 from tests.support import require_compiler
 
 FIXTURES = Path(__file__).parent / "fixtures"

@@ -22,7 +22,7 @@ import numpy as np
 
 from .errors import CosimError
 
-__all__ = ["write_csv", "read_csv", "to_json", "write_json"]
+__all__ = ["write_csv", "read_csv", "to_json", "write_json", "write_text_atomic"]
 
 
 def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error: str | None = None) -> Path:
@@ -66,10 +66,10 @@ def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error
             columns.append([str(int(x)) for x in col.tolist()])
     lines = [",".join(names)]
     lines.extend(",".join(row) for row in zip(*columns))
-    path.write_text("\n".join(lines) + "\n")
+    write_text_atomic(path, "\n".join(lines) + "\n")
     sidecar = path.with_name(path.name + ".partial")
     if partial:
-        sidecar.write_text((error or "the run stopped early") + "\n")
+        write_text_atomic(sidecar, (error or "the run stopped early") + "\n")
     elif sidecar.exists():
         sidecar.unlink()
     return path
@@ -148,5 +148,26 @@ def to_json(value: Any) -> Any:
 def write_json(path: str | os.PathLike, data: Mapping) -> Path:
     """Write ``data`` as strict JSON (:func:`to_json`), indented, with a final newline."""
     path = Path(path)
-    path.write_text(json.dumps(to_json(data), indent=2) + "\n")
+    write_text_atomic(path, json.dumps(to_json(data), indent=2) + "\n")
+    return path
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename, so that a reader (or
+    a full disk, or an interrupt) never leaves a file cut in the middle: either the old file or the new one.
+
+    Raises
+    ------
+    OSError
+        The write failed; the temporary file is removed and ``path`` is untouched.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path

@@ -18,6 +18,7 @@ from cosim.master.results import write_csv, write_json
 from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
 
 from . import metrics as metrics_mod
+from .outputs import clear_run_files
 from .record import RunRecord
 from .report import write_run_report
 from .spec import RunSpec
@@ -51,6 +52,8 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
     RunRecord
         Result array, metrics, and the error line (None when the run completed).
     """
+    if out_dir is not None:  # no report or figure of an earlier run may outlive this one
+        clear_run_files(Path(out_dir))
     started = time.perf_counter()
     outcome = simulate_system(spec.system(), stop_time=spec.stop_time, step_size=spec.step_size,
                               algorithm=spec.algorithm, record=RESULT_COLUMNS, names="flat", progress=progress)
