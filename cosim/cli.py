@@ -1,4 +1,4 @@
-"""The ``cosim`` command line: list, build, run, export-ssp, compare, metrics, validate.
+"""The ``cosim`` command line: list, build, run, export-ssp, compare, sweep, metrics, validate.
 
 Subcommands mirror the functions they call (FMPy habit).  Bad input — unknown names, bad values, missing
 files — prints one line ``cosim: error: ...`` and exits with 2, never a traceback.  A simulation that stops on
@@ -283,6 +283,13 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """Run a grid / Latin-hypercube sweep on Dask (``cosim.study.sweep.command``)."""
+    from .study.sweep.command import run_sweep
+
+    return run_sweep(args, ensure_fmus)
+
+
 def _design_summaries(controllers: Sequence[str]) -> dict[str, dict]:
     """Synthesis summary and robust-stability grid of each designed controller in the comparison."""
     from controllers.catalogue import designed
@@ -468,6 +475,13 @@ def make_parser() -> argparse.ArgumentParser:
     p.add_argument("--controller", action="append", help="controller (repeatable; default: all)")
     run_options(p)
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("sweep", help="grid and Latin-hypercube sweeps of scenarios x controllers on Dask, "
+                                     "to OUT/sweep.parquet, sweep.csv and report.md")
+    from .study.sweep.command import add_arguments as add_sweep_arguments
+
+    add_sweep_arguments(p, _positive_float)
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("metrics", help="metrics of a result CSV with the standard columns, as JSON")
     p.add_argument("file", help="result.csv")

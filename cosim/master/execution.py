@@ -18,7 +18,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from time import perf_counter
-from typing import Callable, Iterable, Sequence
+from typing import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 from fmpy import extract
@@ -159,6 +159,11 @@ class Execution:
         ``progress(time, stop_time)``, see :data:`ProgressCallback`.
     tolerance : float, optional
         Passed to ``fmi2SetupExperiment``.
+    unpacked : mapping of FMU file to folder, optional
+        Already extracted copies of FMU files (e.g. a sweep worker's cache, which extracts each FMU once for
+        many runs): a component whose ``.fmu`` is a key runs from that folder, which is neither written to
+        by the extraction nor deleted afterwards. FMUs not in the mapping (and FMUs that may be instantiated
+        only once per process) are extracted into the run's temporary directory as usual.
 
     Attributes
     ----------
@@ -188,6 +193,7 @@ class Execution:
         observers: Iterable[Observer] = (),
         progress: ProgressCallback | None = None,
         tolerance: float | None = None,
+        unpacked: Mapping[str | Path, str | Path] | None = None,
     ) -> None:
         self.system = system
         self.algorithm = algorithm
@@ -202,6 +208,7 @@ class Execution:
         self.simulators: dict[str, Simulator] = {}
         self._samples = 0
         self._warnings: list[str] = []
+        self._pre_extracted = {str(Path(f).resolve()): Path(d) for f, d in (unpacked or {}).items()}
 
     def time_of(self, k: int) -> float:
         """Communication point ``k``: ``start_time + k*h``."""
@@ -292,6 +299,8 @@ class Execution:
             key = str(comp.fmu.resolve())
             if md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
                 key = f"{key}#{comp.name}"  # a separate copy of the library per instance
+            if key not in unpacked and key in self._pre_extracted:
+                unpacked[key] = self._pre_extracted[key]
             if key not in unpacked:
                 target = workdir / f"{len(unpacked):02d}_{comp.fmu.stem}"
                 try:
@@ -380,6 +389,7 @@ def simulate_system(
     names: str = "prefixed",
     decimation: dict[str, int] | None = None,
     tolerance: float | None = None,
+    unpacked: Mapping[str | Path, str | Path] | None = None,
 ) -> RunResult:
     """Simulate a system with a fixed step and record a time series.
 
@@ -400,6 +410,8 @@ def simulate_system(
     decimation : dict of str to int, optional
         Per-component step multiples (see :class:`FixedStepAlgorithm`).
     tolerance : float, optional
+    unpacked : mapping of FMU file to folder, optional
+        Already extracted FMUs (see :class:`Execution`).
 
     Returns
     -------
@@ -420,5 +432,6 @@ def simulate_system(
         observers=[observer],
         progress=progress,
         tolerance=tolerance,
+        unpacked=unpacked,
     )
     return execution.run()

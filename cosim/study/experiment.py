@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 import time
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -32,7 +32,7 @@ RESULT_COLUMNS: list[tuple[str, str]] = (
 
 
 def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[[float, float], None] | None = None,
-        figures: bool = True) -> RunRecord:
+        figures: bool = True, unpacked: Mapping[str | Path, str | Path] | None = None) -> RunRecord:
     """Run the car system of ``spec``.
 
     Parameters
@@ -45,6 +45,9 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
         Called as ``progress(time, stop_time)`` after each step (for a progress bar).
     figures
         Also write the single-run figures and report.
+    unpacked
+        Already extracted FMU folders by FMU file (a sweep worker's cache; see
+        :class:`cosim.master.execution.Execution`); the results are the same.
 
     Returns
     -------
@@ -53,7 +56,8 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
     """
     started = time.perf_counter()
     outcome = simulate_system(spec.system(), stop_time=spec.stop_time, step_size=spec.step_size,
-                              algorithm=spec.algorithm, record=RESULT_COLUMNS, names="flat", progress=progress)
+                              algorithm=spec.algorithm, record=RESULT_COLUMNS, names="flat", progress=progress,
+                              unpacked=unpacked)
     wall = time.perf_counter() - started
     result = outcome.samples if outcome.samples is not None else np.zeros(0, dtype=[("time", float)])
     p = spec.vehicle_params
