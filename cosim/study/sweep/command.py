@@ -116,6 +116,13 @@ def _as(key, text: str):
     return int(value) if key.integer else value
 
 
+def _statuses(out: Path, rows: int) -> Counter[str]:
+    """How many rows of ``sweep.parquet`` have each status."""
+    from .table import read_columns
+
+    return Counter(read_columns(out, ["status"]).get("status", [])) if rows else Counter()
+
+
 def _progress(total: int, initial: int):
     from tqdm import tqdm
 
@@ -138,7 +145,7 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
     from .engine import evaluate, local_client, remote_client
     from .report import write_report
     from .state import STATE_NAME, check_resume, write_state
-    from .table import PARQUET_NAME, PartWriter, consolidate, finished_keys, make_row, read_columns
+    from .table import PARQUET_NAME, PartWriter, consolidate, finished_keys, make_row
 
     out = Path(args.out)
     if args.resume:
@@ -169,7 +176,6 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
               f"{len(plan.controllers)} controllers), {len(done)} done, {todo} to do, on {where} -> {out}",
               file=sys.stderr)
         writer = PartWriter(out)
-        counts: Counter[str] = Counter()
         lost: list[str] = []
         bar = stack.enter_context(_progress(total, len(done)))
         in_flight: dict[str, object] = {}
@@ -182,7 +188,6 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
                 if run.request is None:  # an invalid specification: its row, no task
                     writer.add(make_row(run.scenario, run.controller, run.sample, run.values, status="failed",
                                         error=run.error, wall_time_s=0.0, run_key=run.key, metrics=None))
-                    counts["failed"] += 1
                     bar.update(1)
                     continue
                 in_flight[run.key] = run
@@ -198,20 +203,19 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
                 writer.add(make_row(run.scenario, run.controller, run.sample, run.values, status=outcome.status,
                                     error=outcome.error, wall_time_s=outcome.wall_time_s, run_key=request.key,
                                     metrics=outcome.metrics))
-                counts[outcome.status] += 1
                 bar.update(1)
         except KeyboardInterrupt:
             bar.close()
             writer.flush()
             rows = consolidate(out)
-            write_state(out, arguments, runs=total, completed=False, counts=counts)
+            write_state(out, arguments, runs=total, completed=False, counts=_statuses(out, rows))
             print(f"cosim: error: interrupted; {rows} of {total} runs are in {out / PARQUET_NAME} "
                   "(--resume with the same arguments completes the sweep)", file=sys.stderr)
             return 130
         bar.close()
         writer.flush()
     rows = consolidate(out)
-    statuses = Counter(read_columns(out, ["status"]).get("status", [])) if rows else Counter()
+    statuses = _statuses(out, rows)
     complete = rows == total and not lost
     write_state(out, arguments, runs=total, completed=complete, counts=statuses)
     report = write_report(out, plan) if rows else None

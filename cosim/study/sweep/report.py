@@ -58,8 +58,9 @@ def _finite(values: Sequence[Any]) -> np.ndarray:
     return x[np.isfinite(x)]
 
 
-def _box_figure(groups: Mapping[str, Mapping[str, np.ndarray]], metrics: Sequence[str], title: str, ylabel_suffix: str,
-                path: Path, *, zero_line: bool = False) -> Path | None:
+def _box_figure(groups: Mapping[str, Mapping[str, np.ndarray]], metrics: Sequence[str], title: str,
+                ylabel: str | None, path: Path, *, zero_line: bool = False) -> Path | None:
+    """Box plots of each metric per controller; the y label is the metric's unit unless ``ylabel`` is given."""
     shown = [m for m in metrics if any(len(groups[c].get(m, ())) for c in groups)]
     if not shown:
         return None
@@ -69,14 +70,14 @@ def _box_figure(groups: Mapping[str, Mapping[str, np.ndarray]], metrics: Sequenc
     for ax, metric in zip(axes.ravel(), shown):
         names = [c for c in groups if len(groups[c].get(metric, ()))]
         data = [groups[c][metric] for c in names]
-        parts = ax.boxplot(data, patch_artist=True, widths=0.6)
+        parts = ax.boxplot(data, patch_artist=True, widths=0.6, medianprops={"color": "black"})
         for patch, c in zip(parts["boxes"], names):
             patch.set_facecolor(controller_colour(c))
             patch.set_alpha(0.55)
         ax.set_xticks(range(1, len(names) + 1), names, rotation=60, fontsize="small")
         label, unit = _LABEL.get(metric, (metric, ""))
         ax.set_title(label, fontsize="medium")
-        ax.set_ylabel(f"{unit}{ylabel_suffix}" if unit else ylabel_suffix.strip())
+        ax.set_ylabel(ylabel if ylabel is not None else unit)
         if zero_line:
             ax.axhline(0.0, color="grey", linewidth=0.8)
         ax.grid(True, axis="y", alpha=0.3)
@@ -100,11 +101,11 @@ def _scatter_figure(points: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarr
         ax.set_ylabel(f"{label} [{unit}]" if unit else label, fontsize="small")
         ax.grid(True, alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.suptitle(title, y=0.985, fontsize="medium")
     if handles:
         fig.legend(handles, labels, loc="upper center", ncol=min(8, len(labels)), fontsize="small",
-                   bbox_to_anchor=(0.5, 1.0))
-    fig.suptitle(title, y=0.9 if handles else 0.98, fontsize="medium")
-    fig.tight_layout(rect=(0, 0, 1, 0.86 if handles else 0.95))
+                   bbox_to_anchor=(0.5, 0.93), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.84 if handles else 0.93))
     return save(fig, path)
 
 
@@ -165,7 +166,7 @@ def write_report(out_dir: Path, plan: SweepPlan) -> Path:
                   for c in controllers}
         name = slug(scenario)
         dist = _box_figure(values, [m for m, _, _ in REPORT_METRICS], f"{scenario}: distribution per controller",
-                           "", figures / f"{name}-distribution.png")
+                           None, figures / f"{name}-distribution.png")
         lines += ["### Distribution per controller", ""]
         if dist:
             lines += [f"![distribution]({dist.relative_to(out_dir).as_posix()})", ""]
@@ -211,7 +212,7 @@ def _improvement_section(data: Mapping[str, list], rows_of: Mapping[str, list[in
     if not gains:
         return lines + ["Only the passive car in this sweep.", ""]
     fig = _box_figure(gains, metrics, f"{scenario}: improvement over passive, same samples (positive = better)",
-                      " (%)", path, zero_line=True)
+                      "improvement (%)", path, zero_line=True)
     if fig:
         lines += [f"![improvement]({fig.relative_to(out_dir).as_posix()})", ""]
     header = ["controller"] + [_LABEL[m][0] for m in metrics]
