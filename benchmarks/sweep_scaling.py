@@ -13,7 +13,8 @@
 
 The machine may be shared: the load average is printed before and after.
 
-    python benchmarks/sweep_scaling.py [--fmu-dir build/fmus] [--runs 40] [--stop-time 1] [--memory-runs 40,400]
+    python benchmarks/sweep_scaling.py [--fmu-dir build/fmus] [--runs 40] [--stop-time 1] [--repeat 3]
+                                       [--memory-runs 40,400]
 """
 from __future__ import annotations
 
@@ -107,6 +108,7 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=40)
     parser.add_argument("--stop-time", type=float, default=1.0)
     parser.add_argument("--memory-runs", default="40,400")
+    parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args()
     fmu_dir = Path(args.fmu_dir)
     if not (fmu_dir / "Vehicle.fmu").exists():
@@ -115,21 +117,28 @@ def main() -> int:
     print(f"before: {_load()}")
     requests = _requests(fmu_dir, args.runs, args.stop_time)
     warm = _requests(fmu_dir, len(CONTROLLERS), args.stop_time, offset=0.5)
-    wall1, tasks1 = _sweep(1, requests, warm)
-    wall2, tasks2 = _sweep(2, requests, warm)
-    sequential = _sequential(requests)
-    task = statistics.mean(tasks1)
-    overhead = (wall1 - sum(tasks1)) / len(tasks1)
-    print(f"{args.runs} runs of {args.stop_time:g} s (two-bumps, {' and '.join(CONTROLLERS)}):")
-    print(f"  1 worker : {wall1:7.2f} s  ({wall1 / args.runs * 1e3:6.1f} ms per run)")
-    print(f"  2 workers: {wall2:7.2f} s  ({wall2 / args.runs * 1e3:6.1f} ms per run)   speed-up {wall1 / wall2:.2f}x "
-          "(target >= 1.8x)")
-    print(f"  mean task time on a worker: 1 worker {task * 1e3:.1f} ms, 2 workers "
-          f"{statistics.mean(tasks2) * 1e3:.1f} ms")
-    print(f"  Dask overhead per run (1 worker): {overhead * 1e3:.1f} ms = {100 * overhead / task:.1f} % of a "
-          f"{args.stop_time:g}-s run's task time (target <= 5 %)")
+    one, two, sequential, overheads = [], [], [], []
+    for _ in range(args.repeat):  # interleaved, so a change of the machine's load hits every variant
+        wall1, tasks1 = _sweep(1, requests, warm)
+        wall2, tasks2 = _sweep(2, requests, warm)
+        one.append(wall1)
+        two.append(wall2)
+        overheads.append(((wall1 - sum(tasks1)) / len(tasks1), statistics.mean(tasks1)))
+        sequential.append(_sequential(requests))
+    wall1, wall2, seq = statistics.median(one), statistics.median(two), statistics.median(sequential)
+    print(f"{args.runs} runs of {args.stop_time:g} s (two-bumps, {' and '.join(CONTROLLERS)}), median of "
+          f"{args.repeat} interleaved repeats:")
+    print(f"  1 worker : {wall1:7.2f} s  ({wall1 / args.runs * 1e3:6.1f} ms per run)   all: "
+          + ", ".join(f"{w:.2f}" for w in one))
+    print(f"  2 workers: {wall2:7.2f} s  ({wall2 / args.runs * 1e3:6.1f} ms per run)   all: "
+          + ", ".join(f"{w:.2f}" for w in two))
+    print(f"  speed-up {wall1 / wall2:.2f}x (target >= 1.8x); per repeat "
+          + ", ".join(f"{a / b:.2f}x" for a, b in zip(one, two)))
+    print("  Dask overhead per run (1 worker; sweep wall time - the tasks' own time, per run): "
+          + ", ".join(f"{o * 1e3:.1f} ms = {100 * o / t:.1f} %" for o, t in overheads)
+          + f" of the task time of a {args.stop_time:g}-s run (target <= 5 %)")
     print(f"  the same runs in this process, one after the other, FMUs extracted per run as 'cosim run' does: "
-          f"{sequential:.2f} s ({sequential / args.runs * 1e3:.1f} ms per run)")
+          f"{seq:.2f} s ({seq / args.runs * 1e3:.1f} ms per run)   all: " + ", ".join(f"{w:.2f}" for w in sequential))
     print("client peak memory (whole 'cosim sweep' process, LocalCluster scheduler included, 2 workers, 0.1-s runs):")
     for n in (int(x) for x in args.memory_runs.split(",")):
         rss, wall, runs = _client_memory(fmu_dir, n)

@@ -177,10 +177,10 @@ def test_remote_cluster_reruns_the_runs_of_a_killed_worker(tmp_path, fmu_dir):
             victim = workers[0]
             out = tmp_path / "sweep"
             sweep, stderr = _start("--scenario", "two-bumps", "--controller", "passive", "skyhook",
-                                   "--vary", "mass=1700:2100", "--samples", "8", "--stop-time", "0.5",
+                                   "--vary", "mass=1700:2100", "--samples", "12", "--stop-time", "0.5",
                                    "--scheduler", address, "--fmu-dir", fmu_dir, "--out", out)
             procs.append(sweep)
-            stderr.wait_done(2, sweep, timeout=120)
+            stderr.wait_done(1, sweep, timeout=120)
             deadline = time.monotonic() + 30
             while not client.processing().get(address_of[victim.pid]):  # kill it while it holds runs
                 assert time.monotonic() < deadline and sweep.poll() is None, stderr.text[-2000:]
@@ -191,7 +191,7 @@ def test_remote_cluster_reruns_the_runs_of_a_killed_worker(tmp_path, fmu_dir):
         text = stderr.finish()
         assert rc == 0, text[-2000:]
         rows = _rows(out)
-        _assert_each_run_once(rows, 16)
+        _assert_each_run_once(rows, 24)
         assert {r["status"] for r in rows} == {"ok"}
     finally:
         for p in reversed(procs):
@@ -208,10 +208,10 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_the_sweep(tmp_path,
                                  "mass=1700:2100", "--samples", samples, "--stop-time", "0.5", "--workers", "1",
                                  "--fmu-dir", fmu_dir, "--out", out)]
 
-    args = arguments(6)
+    args = arguments(12)
     sweep, stderr = _start(*args)
     try:
-        stderr.wait_done(3, sweep, timeout=120)
+        stderr.wait_done(2, sweep, timeout=120)
         sweep.send_signal(signal.SIGINT)
         rc = sweep.wait(timeout=60)
     finally:
@@ -220,23 +220,23 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_the_sweep(tmp_path,
     assert rc == 130, text[-2000:]
     assert "Traceback" not in text and "--resume" in text.splitlines()[-1]
     first = _rows(out)  # readable after the interrupt
-    assert 3 <= len(first) < 12
+    assert 2 <= len(first) < 24
     _assert_each_run_once(first, len(first))
     assert not (out / ".dask-scratch").exists()
 
     resumed = subprocess.run(_sweep_command(*args, "--resume"), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert f"{len(first)} done, {12 - len(first)} to do" in resumed.stderr
+    assert f"{len(first)} done, {24 - len(first)} to do" in resumed.stderr
     rows = _rows(out)
-    _assert_each_run_once(rows, 12)
+    _assert_each_run_once(rows, 24)
     by_key = {r["run_key"]: r for r in rows}
     assert all(by_key[r["run_key"]] == r for r in first)  # the finished runs were not redone
     assert json.loads((out / "sweep.json").read_text())["completed"] is True
 
-    code = main(["sweep", *arguments(5), "--resume"])
+    code = main(["sweep", *arguments(11), "--resume"])
     err = capsys.readouterr().err
-    assert code == 2 and err.strip() == ("cosim: error: --resume with different arguments: --samples 5 "
-                                         "(the sweep was started with 6)")
+    assert code == 2 and err.strip() == ("cosim: error: --resume with different arguments: --samples 11 "
+                                         "(the sweep was started with 12)")
     code = main(["sweep", *args])  # the same folder without --resume: refused
     assert code == 2 and "give --resume" in capsys.readouterr().err
 

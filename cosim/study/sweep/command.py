@@ -17,8 +17,9 @@ import os
 import shutil
 import sys
 from collections import Counter
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 from cosim.master.errors import ConfigurationError
 
@@ -116,6 +117,27 @@ def _as(key, text: str):
     return int(value) if key.integer else value
 
 
+@contextmanager
+def _exclusive(out: Path) -> Iterator[None]:
+    """Hold ``OUT/.sweep.lock`` for the sweep: a second ``cosim sweep`` on the same folder is refused."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        yield
+        return
+    path = out / ".sweep.lock"
+    with open(path, "w") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise ConfigurationError(f"another cosim sweep is running in {out}") from None
+        try:
+            yield
+        finally:
+            path.unlink(missing_ok=True)
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def _statuses(out: Path, rows: int) -> Counter[str]:
     """How many rows of ``sweep.parquet`` have each status."""
     from .table import read_columns
@@ -164,6 +186,7 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
             client = stack.enter_context(remote_client(args.scheduler))
             where = f"the Dask cluster at {args.scheduler}"
         out.mkdir(parents=True, exist_ok=True)
+        stack.enter_context(_exclusive(out))
         write_state(out, arguments, runs=total, completed=False)
         if args.scheduler is None:
             workers = args.workers or os.cpu_count() or 1
@@ -172,8 +195,8 @@ def run_sweep(args: argparse.Namespace, ensure_fmus: Callable[[Path, Sequence[st
             client = stack.enter_context(local_client(workers, scratch=scratch))
             where = f"a local Dask cluster of {workers} worker process{'es' if workers > 1 else ''}"
         todo = total - len(done)
-        print(f"sweep: {total} runs ({len(plan.design)} design points x {len(plan.sources)} scenarios x "
-              f"{len(plan.controllers)} controllers), {len(done)} done, {todo} to do, on {where} -> {out}",
+        print(f"sweep: {total} runs ({len(plan.design)} design point(s) x {len(plan.sources)} scenario(s) x "
+              f"{len(plan.controllers)} controller(s)), {len(done)} done, {todo} to do, on {where} -> {out}",
               file=sys.stderr)
         writer = PartWriter(out)
         lost: list[str] = []
