@@ -117,6 +117,11 @@ def prepare(requested: str, folder: Path | None, controllers: Sequence[str],
             raise ConfigurationError(f"{folder} holds {has[0]} FMUs, not {kind} ones (give another --fmu-dir)")
         kind, fmi_version = has
         _build(folder, native=kind == "native", if_stale=True, cache_dir=cache_dir, fmi_version=fmi_version)
+    elif (folder / f"{VEHICLE_FMU}.fmu").is_file():  # FMUs from elsewhere: their kind is what the files are
+        found = fmu_kind(folder / f"{VEHICLE_FMU}.fmu")
+        if requested != "auto" and found != kind:
+            raise ConfigurationError(f"{folder} holds {found} FMUs, not {kind} ones (give another --fmu-dir)")
+        kind = found
     wanted = [ROAD_FMU, VEHICLE_FMU] + [CONTROLLERS[c].model_identifier for c in controllers]
     if any(not (folder / f"{n}.fmu").is_file() for n in wanted):
         if has is None and any(folder.glob("*.fmu")):
