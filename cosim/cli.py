@@ -320,6 +320,8 @@ def _builtin_names() -> list[str]:
 
 
 def cmd_metrics(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from plant.params import load_params
 
     from .master.results import read_csv, to_json
@@ -330,8 +332,13 @@ def cmd_metrics(args: argparse.Namespace) -> int:
         raise UsageError(f"no such file: {path}")
     try:
         result = read_csv(path, required=m.required_columns())
-    except ValueError as exc:
-        raise UsageError(f"{path}: {exc}") from None
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise UsageError(str(exc) if str(path) in str(exc) else f"{path}: {exc}") from None
+    bad = [n for n in result.dtype.names if not np.all(np.isfinite(result[n]))]
+    if bad:
+        count = int(sum(np.count_nonzero(~np.isfinite(result[n])) for n in bad))
+        raise UsageError(f"{path}: {count} NaN or infinite value(s) in {', '.join(bad[:5])}"
+                         f"{' ...' if len(bad) > 5 else ''}: the metrics of such a record are undefined")
     p = load_params()
     t = result["time"]
     lateral = None  # a built-in or file scenario gives the handling block its manoeuvre timing
@@ -346,7 +353,7 @@ def cmd_metrics(args: argparse.Namespace) -> int:
                                 arb_rate_limit=p.arb_force_rate_max if args.active_arb else math.inf,
                                 wall_time_s=math.nan, partial=False, lateral=lateral)
     except ValueError as exc:
-        raise UsageError(f"{path}: {exc}") from None
+        raise UsageError(str(exc) if str(path) in str(exc) else f"{path}: {exc}") from None
     print(json.dumps(to_json(out), indent=2))
     return 0
 

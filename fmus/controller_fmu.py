@@ -67,7 +67,7 @@ class ControllerSlave(ProjectSlave):
             self.law = internal
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.reject_bad_inputs(current_time):
+        if self.refuse_step(current_time, step_size):
             return False
         if self.entry.sampled and abs(step_size - self.law.sample_time) > 1e-9 * self.law.sample_time:
             self.log(f"communication step {step_size!r} s at t={current_time:.6g} s is not the design sample time "

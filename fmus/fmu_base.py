@@ -132,14 +132,19 @@ class ProjectSlave(Fmi2Slave):
                 return self.vars[i].name
         return None
 
-    def reject_bad_inputs(self, time: float) -> bool:
-        """Log an error naming a NaN/inf input; return True when the step must be refused.
+    def refuse_step(self, time: float, step_size: float) -> bool:
+        """Log an error naming what is wrong with a step — a communication step that is not a positive finite
+        number (FMI 2.0 4.2.2 requires > 0), or a NaN/inf input — and return True when it must be refused.
 
         The caller then returns False from ``do_step``, which pythonfmu 0.7 reports as fmi2Discard: the step
         is not taken, the outputs keep their last valid values (never garbage) and the log message, at
         error level, names the variable.  pythonfmu has no way to return fmi2Error from Python: an
         exception becomes fmi2Fatal, which would wrongly declare the instance unusable.
         """
+        if not (step_size > 0.0 and math.isfinite(step_size)):
+            self.log(f"communication step {step_size!r} s at t={time:.6g} s: must be a positive finite number",
+                     Fmi2Status.error)
+            return True
         bad = self.first_bad_input()
         if bad is None:
             return False

@@ -72,7 +72,7 @@ class Road(ProjectSlave):
             self._manoeuvre.driver = internal
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.reject_bad_inputs(current_time):
+        if self.refuse_step(current_time, step_size):
             return False
         self._publish(current_time + step_size)
         return True

@@ -69,7 +69,7 @@ class Vehicle(ProjectSlave):
             self.car.state = internal
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        if self.reject_bad_inputs(current_time):
+        if self.refuse_step(current_time, step_size):
             return False
         self.car.step(self.values[self._i0:self._i1], step_size)
         self._publish()

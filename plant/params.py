@@ -231,7 +231,7 @@ _MAY_BE_ZERO = {"c_t", "h_roll", "bump_k_linear", "bump_k_cubic", "handling_roll
 _SIGNED = {"handling_tire_mu_load_sensitivity", "handling_tire_curvature_factor"}
 
 
-def _build(values: Mapping[str, object], source: str) -> VehicleParams:
+def _build(values: Mapping[str, object], source: str, overridden: frozenset[str] = frozenset()) -> VehicleParams:
     names = parameter_names()
     missing = [n for n in names if n not in values]
     if missing:
@@ -242,12 +242,13 @@ def _build(values: Mapping[str, object], source: str) -> VehicleParams:
     out: dict[str, float] = {}
     for n in names:
         v = values[n]
+        where = "override" if n in overridden else source  # name the culprit: the file or the caller's override
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise ParameterError(f"{source}: parameter '{n}' must be a finite number, got {v!r}")
+            raise ParameterError(f"{where}: parameter '{n}' must be a finite number, got {v!r}")
         if n in _SIGNED:
             pass
         elif v < 0 or (v == 0 and n not in _MAY_BE_ZERO):
-            raise ParameterError(f"{source}: parameter '{n}' must be positive, got {v!r}")
+            raise ParameterError(f"{where}: parameter '{n}' must be positive, got {v!r}")
         out[n] = float(v)
     if out["handling_tire_curvature_factor"] > 1.0:  # Magic Formula: E <= 1 (Pacejka 2012, 4.3.2)
         raise ParameterError(f"{source}: parameter 'handling_tire_curvature_factor' must be at most 1")
@@ -292,5 +293,6 @@ def load_params(path: str | Path | None = None, overrides: Mapping[str, object] 
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     values = _flatten(data, str(path))
-    values.update(_check_overrides(overrides or {}))
-    return _build(values, str(path))
+    checked = _check_overrides(overrides or {})
+    values.update(checked)
+    return _build(values, str(path), frozenset(checked))

@@ -107,9 +107,14 @@ def read_csv(path: str | os.PathLike, required: Sequence[str] = ()) -> np.ndarra
     missing = [c for c in required if c not in names]
     if missing:
         raise ValueError(f"{os.fspath(path)} lacks required column(s): {', '.join(missing)}")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
-    if data.shape[0] == 0:
-        raise ValueError(f"{os.fspath(path)}: no data rows")
+    with open(path, "r", encoding="utf-8") as fh:
+        fh.readline()
+        if not any(line.strip() for line in fh):  # before numpy, which warns on an empty table
+            raise ValueError(f"{os.fspath(path)}: no data rows")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2, dtype=float)
+    except ValueError as exc:
+        raise ValueError(f"{os.fspath(path)}: not a table of numbers ({str(exc).splitlines()[0]})") from None
     if data.shape[1] != len(names):
         raise ValueError(
             f"{os.fspath(path)}: {data.shape[1]} values per row but {len(names)} column names"
