@@ -146,3 +146,25 @@ def accumulator3_fmu(tmp_path_factory) -> Path:
     """The hand-written FMI 3.0 co-simulation FMU of tests/fixtures/c_fmu3 (Float64, Int32, Boolean ports)."""
     return _hand_written_fmu(tmp_path_factory, "c_fmu3", "accumulator3.c", "accumulator3", "x86_64-linux",
                              "Accumulator3")
+
+
+@pytest.fixture(scope="session")
+def python_loops():
+    """In-process Python closed loops (controllers.closed_loop) by (scenario, controller), computed once."""
+    from controllers.catalogue import CONTROLLERS
+    from controllers.closed_loop import simulate_closed_loop
+    from plant.params import load_params
+    from plant.scenarios import resolve_scenario
+    from tests.support import python_controller
+
+    cache: dict = {}
+    params = load_params()
+
+    def get(scenario: str, controller: str):
+        if (scenario, controller) not in cache:
+            cache[(scenario, controller)] = simulate_closed_loop(
+                python_controller(controller, params), resolve_scenario(scenario), params,
+                active_arb=CONTROLLERS[controller].active_arb)
+        return cache[(scenario, controller)]
+
+    return get
