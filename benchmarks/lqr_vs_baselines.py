@@ -22,6 +22,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from controllers import lqr  # noqa: E402
+from controllers.catalogue import baselines  # noqa: E402
 from controllers.closed_loop import simulate_closed_loop  # noqa: E402
 from cosim.study.metrics import compute_metrics  # noqa: E402
 from plant.params import load_params  # noqa: E402
@@ -29,7 +30,7 @@ from plant.scenarios import resolve_scenario  # noqa: E402
 
 SCENARIOS = ["ramp", "two-bumps", "iso8608-a-100", "iso8608-c-60", "iso8608-e-20", "sine-dwell", "turn-180"]
 KEYS = ["vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2"]
-BASELINES = ["skyhook", "groundhook", "add", "sh-add"]
+BASELINES = baselines()
 D = math.pi / 180.0
 _SKY = {"q1.pitch_acc": (3.0, 1.0), "q2.heave_rate": (5.0, 0.5), "q2.pitch_rate": (3.0, 5.0 * D)}
 TRIALS = {

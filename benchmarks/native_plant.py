@@ -32,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers.catalogue import CONTROLLERS
 from cosim.master.simulator import Simulator
 from cosim.study.car import car_system
 from plant.params import load_params
@@ -40,8 +41,6 @@ from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_INPUTS, VEHICLE_OUTPUT
 
 REPO = Path(__file__).resolve().parents[1]
 STEP = 1e-3
-IDENTIFIERS = {"passive": "Passive", "lqr-ca": "LqrCa", "hinf-ca": "HinfCa", "lpv-hinf": "LpvHinf",
-               "skyhook": "Skyhook", "groundhook": "Groundhook", "add": "Add", "sh-add": "ShAdd"}
 LOOPS = [("two-bumps", "passive"), ("two-bumps", "lqr-ca"), ("sine-dwell", "lqr-ca"), ("turn-180-steer", "sh-add")]
 
 
@@ -178,7 +177,8 @@ def main() -> None:
         t1 = time.perf_counter()
         simulate_closed_loop_native(law, sc, params, active_arb=active)
         t2 = time.perf_counter()
-        simulate_closed_loop_native(native / f"{IDENTIFIERS[controller]}.fmu", sc, params, active_arb=active)
+        fmu = native / f"{CONTROLLERS[controller].model_identifier}.fmu"
+        simulate_closed_loop_native(fmu, sc, params, active_arb=active)
         t3 = time.perf_counter()
         print(f"{scenario:16s} {controller:10s} {sc.duration_s:4.0f} s simulated: {t1 - t0:6.3f} | {t2 - t1:6.3f} "
               f"({(t1 - t0) / (t2 - t1):4.1f}x) | {t3 - t2:6.3f} ({(t1 - t0) / (t3 - t2):5.1f}x)")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from controllers.artifact import DesignArtifact, cached_design, inputs_hash, load_artifact
-from controllers.catalogue import designed
+from controllers.catalogue import CONTROLLERS, designed
 from controllers.registry import SHIPPED_DESIGNS, design_inputs, make_controller, synthesize
 from cosim.cli import main
 from plant.params import load_params
@@ -81,7 +81,7 @@ import controllers.registry
 controllers.registry.cached_design = refuse
 from cosim.master.execution import simulate_system
 from cosim.master.system import Component, System
-for ident in ("LqrCa", "HinfCa", "LpvHinf"):
+for ident in {[CONTROLLERS[n].model_identifier for n in designed()]!r}:
     run = simulate_system(System([Component("c", r"{built_fmus}/" + ident + ".fmu")]), stop_time=0.01)
     assert not run.partial, run.error
 print("ok")
