@@ -317,3 +317,36 @@ def test_handling_and_baseline_sections(tmp_path):
     assert "beats all (0.03)" in lqr and "**beaten** (0.05; skyhook 0.04)" in lpv
     for name in ("sine-dwell_handling.png", "sine-dwell_tire_fy.png", "sine-dwell_tire_f.png"):
         assert (tmp_path / "figures" / name).read_bytes()[:8] == PNG_MAGIC
+
+
+def test_the_comfort_tradeoff_figure_has_a_point_per_controller_and_the_thesis_points(tmp_path: Path) -> None:
+    from cosim.study.report.tradeoff import tradeoff_figure
+
+    def run(scenario, controller, vertical, roll):
+        return RunRecord(scenario, controller, make_result(["roll"], n=10),
+                         {"iso2631": {"vertical_acc_wk_m_s2": vertical, "roll_acc_we_rad_s2": roll}})
+
+    groups = {"two-bumps": {"passive": run("two-bumps", "passive", 0.046, 0.10),
+                            "hinf-ca": run("two-bumps", "hinf-ca", 0.045, 0.06)},
+              "turn-180": {"passive": run("turn-180", "passive", 1e-16, 0.02)}}  # not excited vertically
+    import matplotlib.pyplot as plt
+
+    captured = {}
+    original = plt.Figure.savefig
+
+    def spy(fig, *args, **kwargs):
+        captured["axes"] = [ax for ax in fig.axes if ax.get_visible()]
+        return original(fig, *args, **kwargs)
+
+    plt.Figure.savefig = spy
+    try:
+        path = tradeoff_figure(groups, tmp_path)
+    finally:
+        plt.Figure.savefig = original
+    assert path.read_bytes().startswith(PNG_MAGIC)
+    (ax,) = captured["axes"]  # turn-180 has no panel: W_k vertical is rounding noise there
+    assert ax.get_title() == "two-bumps"
+    points = {tuple(line.get_xydata()[0]) for line in ax.get_lines()}
+    thesis = {(ref.thesis_iso2631("two-bumps", c, "vertical_acc_wk_m_s2"),
+               ref.thesis_iso2631("two-bumps", c, "roll_acc_we_rad_s2")) for c in ("passive", "hinf-ca")}
+    assert {(0.046, 0.10), (0.045, 0.06)} | thesis == points

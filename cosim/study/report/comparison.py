@@ -31,6 +31,7 @@ from .tables import (
     run_info_table,
     targets_section,
 )
+from .tradeoff import tradeoff_section
 
 
 # --- reports -----------------------------------------------------------------------------------------
@@ -101,6 +102,8 @@ def write_comparison_report(
         lines += ["## Summary: roll-angle RMS improvement vs passive [%], ours / thesis", ""]
         lines += md_table(["Scenario"] + [md_label(c) for c in summary_ctrls], rows)
         lines += targets_section(groups, summary_ctrls)
+    if figures:
+        lines += tradeoff_section(groups, out_dir / "figures", out_dir)
     lines += handling.baselines_section(groups)
     lines += handling.handling_section(groups)
 
