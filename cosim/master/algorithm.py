@@ -19,6 +19,7 @@ calls.
 
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 from time import perf_counter
 from typing import Iterable, Mapping, Sequence
@@ -43,6 +44,9 @@ def gauss_seidel_order(system: System) -> list[str]:
     listed component that is not placed yet goes next (its cycle is cut at
     its inputs from later components).
 
+    The ready components wait in a heap of listing positions: O((n + c) log n)
+    for n components and c connections.
+
     Parameters
     ----------
     system : System
@@ -58,18 +62,39 @@ def gauss_seidel_order(system: System) -> list[str]:
     vehicle <-> controller the order is road, vehicle, controller.
     """
     names = system.names
-    feeders: dict[str, set[str]] = {n: set() for n in names}
+    index = {n: i for i, n in enumerate(names)}
+    # feeders[i]: the distinct components feeding component i (self-connections do not count); a feeder that
+    # is not in the system is never placed, so its target only goes by the cycle rule
+    feeders: list[set[str]] = [set() for _ in names]
     for con in system.connections:
         if con.source_component != con.target_component:
-            feeders[con.target_component].add(con.source_component)
-    placed: list[str] = []
-    left = list(names)
-    while left:
-        ready = [n for n in left if not (feeders[n] - set(placed))]
-        nxt = ready[0] if ready else left[0]
-        placed.append(nxt)
-        left.remove(nxt)
-    return placed
+            feeders[index[con.target_component]].add(con.source_component)
+    consumers: dict[str, list[int]] = {}
+    for i, fed_by in enumerate(feeders):
+        for source in fed_by:
+            consumers.setdefault(source, []).append(i)
+    missing = [len(f) for f in feeders]  # feeders not placed yet
+    ready = [i for i, m in enumerate(missing) if m == 0]  # a heap of listing positions
+    heapq.heapify(ready)
+    placed = [False] * len(names)
+    order: list[str] = []
+    first_left = 0
+    while len(order) < len(names):
+        while ready and placed[ready[0]]:
+            heapq.heappop(ready)
+        if ready:
+            nxt = heapq.heappop(ready)
+        else:  # only cycles left: the first listed component not placed yet
+            while placed[first_left]:
+                first_left += 1
+            nxt = first_left
+        placed[nxt] = True
+        order.append(names[nxt])
+        for i in consumers.get(names[nxt], ()):
+            missing[i] -= 1
+            if missing[i] == 0 and not placed[i]:
+                heapq.heappush(ready, i)
+    return order
 
 
 class ValueBoard:
@@ -224,9 +249,12 @@ class FixedStepAlgorithm:
             stages[name] = st
 
         listing = {n: i for i, n in enumerate(system.names)}
+        incoming_of: dict[str, list] = {n: [] for n in system.names}
+        for con in system.connections:
+            incoming_of[con.target_component].append(con)
         for name in system.names:
             st = stages[name]
-            incoming = [c for c in system.connections if c.target_component == name]
+            incoming = incoming_of[name]
             for vtype in _BULK_TYPES:
                 cons = [c for c in incoming if board.types[(c.source_component, c.source_variable)] == vtype]
                 if not cons:
@@ -251,6 +279,11 @@ class FixedStepAlgorithm:
         self._stages = [stages[n] for n in self.order(system)]
         self._all_unit = all(st.decimation == 1 for st in self._stages)
         return board
+
+    @property
+    def stages(self) -> tuple[_Stage, ...]:
+        """The pre-resolved per-simulator plans, in stepping order (after :meth:`setup`)."""
+        return tuple(self._stages)
 
     # -- initialization ----------------------------------------------------------------------------
 
