@@ -22,7 +22,35 @@ import numpy as np
 
 from .errors import CosimError
 
-__all__ = ["write_csv", "read_csv", "to_json", "write_json"]
+__all__ = ["write_csv", "CsvWriter", "read_csv", "to_json", "write_json"]
+
+
+#: rows formatted at a time by :func:`write_csv` and :class:`CsvWriter` (bounds the text held in memory)
+CSV_BLOCK_ROWS = 4096
+
+
+def _row_format(is_float: Sequence[bool]) -> str:
+    """``"%r,%d,...\\n"``: ``repr`` of each float (the shortest text that reads back to the same double),
+    integers and Booleans as integers."""
+    return ",".join("%r" if f else "%d" for f in is_float) + "\n"
+
+
+def _check_names(names: Sequence[str]) -> None:
+    if not names or names[0] != "time":
+        raise CosimError("a result to write as CSV needs 'time' as its first field")
+    for n in names:
+        if any(ch in n for ch in ',"\n\r'):
+            raise CosimError(f"variable name {n!r} cannot be a CSV column name")
+
+
+def _finish_csv(tmp: Path, path: Path, partial: bool, error: str | None) -> None:
+    """Rename the written ``tmp`` to ``path`` and write (or remove) the ``.partial`` sidecar."""
+    os.replace(tmp, path)
+    sidecar = path.with_name(path.name + ".partial")
+    if partial:
+        sidecar.write_text((error or "the run stopped early") + "\n")
+    elif sidecar.exists():
+        sidecar.unlink()
 
 
 def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error: str | None = None) -> Path:
@@ -48,31 +76,63 @@ def write_csv(path: str | Path, result: np.ndarray, partial: bool = False, error
     -----
     Header ``time,a,b,...`` without quotes; floats are written with
     ``repr`` (shortest text that reads back to the same double), Integer as
-    integers, Boolean as 0/1.
+    integers, Boolean as 0/1. The text is made :data:`CSV_BLOCK_ROWS` rows at
+    a time into ``<path>.tmp``, which is renamed to ``path`` at the end: memory
+    stays bounded whatever the length, and a reader never sees half a file.
     """
     path = Path(path)
     names = result.dtype.names or ()
-    if not names or names[0] != "time":
-        raise CosimError("a result to write as CSV needs 'time' as its first field")
-    for n in names:
-        if any(ch in n for ch in ',"\n\r'):
-            raise CosimError(f"variable name {n!r} cannot be a CSV column name")
-    columns = []
-    for n in names:
-        col = result[n]
-        if col.dtype.kind == "f":
-            columns.append([repr(x) for x in col.astype(np.float64).tolist()])
-        else:
-            columns.append([str(int(x)) for x in col.tolist()])
-    lines = [",".join(names)]
-    lines.extend(",".join(row) for row in zip(*columns))
-    path.write_text("\n".join(lines) + "\n")
-    sidecar = path.with_name(path.name + ".partial")
-    if partial:
-        sidecar.write_text((error or "the run stopped early") + "\n")
-    elif sidecar.exists():
-        sidecar.unlink()
+    _check_names(names)
+    is_float = [result.dtype[n].kind == "f" for n in names]
+    fmt = _row_format(is_float)
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "w") as fh:
+        fh.write(",".join(names) + "\n")
+        for a in range(0, len(result), CSV_BLOCK_ROWS):
+            block = result[a:a + CSV_BLOCK_ROWS]
+            columns = [block[n].astype(np.float64).tolist() if f else block[n].tolist()
+                       for n, f in zip(names, is_float)]
+            fh.write("".join([fmt % row for row in zip(*columns)]))
+    _finish_csv(tmp, path, partial, error)
     return path
+
+
+class CsvWriter:
+    """Write a result CSV block by block while a run goes, as :func:`write_csv` writes it (byte for byte).
+
+    Parameters
+    ----------
+    path : str or Path
+        The final file; the rows go to ``<path>.tmp`` until :meth:`close`.
+    names : sequence of str
+        Column names, ``time`` first.
+    is_float : sequence of bool
+        Per column: True for a Real column (``repr``), False for Integer and Boolean (integers).
+    """
+
+    def __init__(self, path: str | Path, names: Sequence[str], is_float: Sequence[bool]) -> None:
+        _check_names(names)
+        self.path = Path(path)
+        self._tmp = self.path.with_name(self.path.name + ".tmp")
+        self._fmt = _row_format(is_float)
+        self._fh = open(self._tmp, "w")
+        self._fh.write(",".join(names) + "\n")
+
+    def write_block(self, rows: np.ndarray) -> None:
+        """Append rows of a 2-D float64 array (one column per name; Integer/Boolean columns hold whole
+        numbers)."""
+        fmt = self._fmt
+        for a in range(0, len(rows), CSV_BLOCK_ROWS):
+            columns = rows[a:a + CSV_BLOCK_ROWS].T.tolist()
+            self._fh.write("".join([fmt % row for row in zip(*columns)]))
+
+    def close(self, partial: bool = False, error: str | None = None) -> Path:
+        """Close the file, rename it to :attr:`path` and write or remove the ``.partial`` sidecar."""
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+            _finish_csv(self._tmp, self.path, partial, error)
+        return self.path
 
 
 def read_csv(path: str | os.PathLike, required: Sequence[str] = ()) -> np.ndarray:
