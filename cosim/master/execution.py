@@ -8,11 +8,20 @@ Ctrl-C puts it into the error state: the run stops, every FMU is terminated
 and freed, and :meth:`Execution.run` returns a :class:`RunResult` with
 ``partial=True``, the one-line error and the samples recorded so far.
 
+The step loop runs in C (:mod:`cosim.master.fastloop`) when it can, else in
+Python; ``loop="compiled"`` or ``"python"`` forces one (the results are
+bit-identical). Before anything is loaded, a run of more than ``max_steps``
+macro steps, a step lost in the rounding of the times, or recording that
+needs more than ``max_record_bytes`` is refused with a
+:class:`~cosim.master.errors.ConfigurationError`.
+
 :func:`simulate_system` is the FMPy-style one-call form.
 """
 
 from __future__ import annotations
 
+import math
+import os
 import shutil
 import tempfile
 from dataclasses import dataclass, field
@@ -35,12 +44,20 @@ from .observers import Observer, TimeSeriesObserver
 from .simulator import Simulator, forget_python_path
 from .system import System
 
-__all__ = ["Execution", "RunResult", "Timing", "simulate_system", "ProgressCallback"]
+__all__ = ["Execution", "RunResult", "Timing", "simulate_system", "ProgressCallback", "LOOPS", "MAX_STEPS",
+           "MAX_RECORD_BYTES"]
 
 #: ``progress(time, stop_time)``: called after initialization, about 200 times during the run, and at the end.
 ProgressCallback = Callable[[float, float], None]
 
 _PROGRESS_CALLS = 200
+
+#: the step loops: ``auto`` = compiled when it can run (a C compiler, FMUs and observers it handles), else python
+LOOPS = ("auto", "compiled", "python")
+#: default limit on the macro steps of one run (``max_steps=`` overrides it)
+MAX_STEPS = 100_000_000
+#: default limit on what the observers hold in memory (``max_record_bytes=`` overrides it)
+MAX_RECORD_BYTES = 2 * 1024**3
 
 
 @dataclass
@@ -113,6 +130,8 @@ class RunResult:
     timing : Timing
     warnings : list of str
         Problems that did not stop the run (e.g. a failing ``fmi2Terminate``).
+    loop : str
+        The step loop that ran: ``"compiled"`` or ``"python"``.
     """
 
     samples: np.ndarray | None
@@ -125,6 +144,7 @@ class RunResult:
     step_size: float
     timing: Timing
     warnings: list[str] = field(default_factory=list)
+    loop: str = "python"
 
     @property
     def real_time_factor(self) -> float:
@@ -132,10 +152,21 @@ class RunResult:
         return self.simulated_time_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
 
 
-def _step_count(start_time: float, stop_time: float, h: float) -> int:
+def _step_count(start_time: float, stop_time: float, h: float, max_steps: int = MAX_STEPS) -> int:
+    for name, value in (("start_time", start_time), ("stop_time", stop_time), ("step_size", h)):
+        if not math.isfinite(value):
+            raise ConfigurationError(f"{name} must be a finite number, got {value!r}")
     span = stop_time - start_time
     if span < 0:
         raise ConfigurationError(f"stop_time {stop_time!r} is before start_time {start_time!r}")
+    latest = max(abs(start_time), abs(stop_time))
+    if not math.isfinite(span) or latest + h == latest:
+        raise ConfigurationError(
+            f"step_size {h!r} s is too small for times up to {latest!r} s: t + h == t in double precision")
+    if span / h > max_steps + 0.5:
+        raise ConfigurationError(
+            f"{span!r} s in steps of {h!r} s are {span / h:.4g} steps, more than max_steps={max_steps} "
+            f"(pass a larger max_steps to allow it)")
     n = round(span / h)
     if abs(n * h - span) > 1e-9 * max(1.0, abs(span)) + 1e-6 * h:
         raise ConfigurationError(
@@ -159,6 +190,14 @@ class Execution:
         ``progress(time, stop_time)``, see :data:`ProgressCallback`.
     tolerance : float, optional
         Passed to ``fmi2SetupExperiment``.
+    loop : {"auto", "compiled", "python"}
+        The step loop (see the module notes); ``auto`` takes the environment variable ``COSIM_LOOP`` when it
+        is set. ``compiled`` fails with a ConfigurationError saying why when the compiled loop cannot run.
+    max_steps : int
+        Refuse runs of more macro steps (ConfigurationError, raised here).
+    max_record_bytes : int
+        Refuse runs whose observers would hold more bytes (:meth:`Observer.memory_need`; checked by
+        :meth:`run` before any FMU is loaded).
 
     Attributes
     ----------
@@ -166,6 +205,8 @@ class Execution:
         ``"created"``, ``"running"``, ``"finished"`` or ``"error"``.
     error : str or None
         The error line once in the error state.
+    loop_used : str or None
+        ``"compiled"`` or ``"python"`` once the step loop has started.
 
     Notes
     -----
@@ -188,7 +229,19 @@ class Execution:
         observers: Iterable[Observer] = (),
         progress: ProgressCallback | None = None,
         tolerance: float | None = None,
+        loop: str = "auto",
+        max_steps: int = MAX_STEPS,
+        max_record_bytes: int = MAX_RECORD_BYTES,
     ) -> None:
+        if loop not in LOOPS:
+            raise ConfigurationError(f"unknown loop '{loop}' (use one of {', '.join(LOOPS)})")
+        if loop == "auto":
+            loop = os.environ.get("COSIM_LOOP", "auto") or "auto"
+            if loop not in LOOPS:
+                raise ConfigurationError(f"COSIM_LOOP={loop!r} is not one of {', '.join(LOOPS)}")
+        self.loop = loop
+        self.max_record_bytes = max_record_bytes
+        self.loop_used: str | None = None
         self.system = system
         self.algorithm = algorithm
         self.start_time = float(start_time)
@@ -196,7 +249,7 @@ class Execution:
         self.observers = list(observers)
         self.progress = progress
         self.tolerance = tolerance
-        self.n_steps = _step_count(self.start_time, self.stop_time, algorithm.step_size)
+        self.n_steps = _step_count(self.start_time, self.stop_time, algorithm.step_size, max_steps)
         self.state = "created"
         self.error: str | None = None
         self.simulators: dict[str, Simulator] = {}
@@ -228,6 +281,8 @@ class Execution:
         observed: list[tuple[str, str]] = []
         for obs in self.observers:
             observed.extend(obs.variables(self.system))
+        self._check_memory()
+        lib = self._kernel()
         self.state = "running"
         workdir = tempfile.mkdtemp(prefix="cosim_run_")
         t_loop = None
@@ -239,7 +294,12 @@ class Execution:
             self._initialize()
             self._record(0)
             t_loop = perf_counter()
-            self._loop()
+            if lib is not None and self._compilable():
+                self.loop_used = "compiled"
+                self._compiled_loop(lib, board)
+            else:
+                self.loop_used = "python"
+                self._loop()
         except SimulationError as exc:
             self._fail(str(exc))
         except KeyboardInterrupt:
@@ -253,6 +313,8 @@ class Execution:
             shutil.rmtree(workdir, ignore_errors=True)
             for obs in self.observers:
                 obs.stop(self._samples)
+            for obs in self.observers:
+                obs.finish((self.error or "the run stopped early") if self.state == "error" else None)
         if self.state == "running":
             self.state = "finished"
         t_done = perf_counter()
@@ -276,6 +338,7 @@ class Execution:
             step_size=self.algorithm.step_size,
             timing=timing,
             warnings=list(self._warnings),
+            loop=self.loop_used or "python",
         )
 
     def _steps_done(self) -> int:
@@ -345,6 +408,63 @@ class Execution:
         if progress is not None and n % stride:
             progress(self.time_of(n), self.stop_time)
 
+    # -- the compiled loop (cosim.master.fastloop) ----------------------------------------------------------
+
+    def _check_memory(self) -> None:
+        need = sum(obs.memory_need(self.n_steps) for obs in self.observers)
+        if need > self.max_record_bytes:
+            raise ConfigurationError(
+                f"recording {self.n_steps + 1} samples needs {need / 2**20:.0f} MiB, more than "
+                f"max_record_bytes={self.max_record_bytes} ({self.max_record_bytes / 2**20:.0f} MiB): record fewer "
+                f"variables, stream them to a CSV file (TimeSeriesObserver(csv=..., keep=False)) or allow more")
+
+    def _kernel(self):
+        """The compiled kernel for ``loop`` auto/compiled (None for python, or for auto without one)."""
+        if self.loop == "python":
+            return None
+        from . import fastloop
+
+        lib = fastloop.kernel()
+        if lib is None and self.loop == "compiled":
+            raise ConfigurationError(f"loop='compiled': {fastloop.unavailable_reason()}")
+        return lib
+
+    def _compilable(self) -> bool:
+        from .fastloop import why_not_compiled
+
+        reason = why_not_compiled(self.algorithm.stages, self.observers)
+        if reason is not None and self.loop == "compiled":
+            raise ConfigurationError(f"loop='compiled' cannot run this execution: {reason}")
+        return reason is None
+
+    def _compiled_loop(self, lib, board) -> None:
+        """:meth:`_loop` in C, in chunks: progress at the same points, samples counted after each chunk."""
+        from .fastloop import MAX_CHUNK_STEPS, CompiledLoop
+
+        fast = CompiledLoop(lib, self.algorithm, board, self.observers, self.start_time, self.n_steps)
+        n, progress = self.n_steps, self.progress
+        stride = max(1, n // _PROGRESS_CALLS)
+        try:
+            if progress is not None:
+                progress(self.start_time, self.stop_time)
+            k = 0
+            while k < n:
+                end = min(n, k + MAX_CHUNK_STEPS)
+                if progress is not None:
+                    end = min(end, (k // stride + 1) * stride)
+                k, error = fast.run(k, end)
+                self._samples = k + 1
+                if error is not None:
+                    raise error
+                if progress is not None and k % stride == 0:
+                    progress(self.time_of(k), self.stop_time)
+        finally:
+            fast.close()
+        if progress is not None and n % stride:
+            progress(self.time_of(n), self.stop_time)
+
+    # -- clean-up ------------------------------------------------------------------------------------------
+
     def _close_all(self) -> None:
         # after Fatal no function of any instance of that FMU may be called (FMI 2.0 2.1.3, FMI 3.0 2.2.3)
         dead = {sim.fmu_path.resolve() for sim in self.simulators.values() if sim.fatal}
@@ -380,6 +500,11 @@ def simulate_system(
     names: str = "prefixed",
     decimation: dict[str, int] | None = None,
     tolerance: float | None = None,
+    loop: str = "auto",
+    max_steps: int = MAX_STEPS,
+    max_record_bytes: int = MAX_RECORD_BYTES,
+    csv: str | Path | None = None,
+    keep_samples: bool = True,
 ) -> RunResult:
     """Simulate a system with a fixed step and record a time series.
 
@@ -400,6 +525,14 @@ def simulate_system(
     decimation : dict of str to int, optional
         Per-component step multiples (see :class:`FixedStepAlgorithm`).
     tolerance : float, optional
+    loop : {"auto", "compiled", "python"}
+        The step loop (see :class:`Execution`); the samples are the same bit for bit.
+    max_steps, max_record_bytes : int
+        Limits checked before the run (see :class:`Execution`).
+    csv : str or Path, optional
+        Also stream the samples to this CSV file while the run goes (see :class:`TimeSeriesObserver`).
+    keep_samples : bool
+        False (with ``csv``): keep only one chunk of samples in memory; ``samples`` is then None.
 
     Returns
     -------
@@ -411,7 +544,7 @@ def simulate_system(
     >>> result = simulate_system(system, stop_time=10.0, step_size=1e-3)  # doctest: +SKIP
     >>> result.samples["vehicle.z_s"]  # doctest: +SKIP
     """
-    observer = TimeSeriesObserver(record, names=names)
+    observer = TimeSeriesObserver(record, names=names, csv=csv, keep=keep_samples)
     execution = Execution(
         system,
         FixedStepAlgorithm(step_size, method=algorithm, decimation=decimation),
@@ -420,5 +553,8 @@ def simulate_system(
         observers=[observer],
         progress=progress,
         tolerance=tolerance,
+        loop=loop,
+        max_steps=max_steps,
+        max_record_bytes=max_record_bytes,
     )
     return execution.run()

@@ -185,11 +185,15 @@ class Fmi3Simulator(Simulator):
         if status > _OK_STATUS:
             raise self.error("fmi3DoStep", status, t)
         if self._stop.value or self._early.value:
-            what = ("the FMU asked to terminate the simulation (terminateSimulation)" if self._stop.value else
-                    f"the FMU returned early at t={self._last.value!r} s (earlyReturn), which the master does "
-                    f"not allow")
-            raise SimulationError(self.name, "fmi3DoStep", t, None, self.last_messages(t) + [what])
+            raise self.stopped_error(t)
         self.time = t + h
+
+    def stopped_error(self, t: float) -> SimulationError:
+        """The error of a step from ``t`` that asked to terminate or returned early (after its output flags)."""
+        what = ("the FMU asked to terminate the simulation (terminateSimulation)" if self._stop.value else
+                f"the FMU returned early at t={self._last.value!r} s (earlyReturn), which the master does "
+                f"not allow")
+        return SimulationError(self.name, "fmi3DoStep", t, None, self.last_messages(t) + [what])
 
     def terminate(self) -> None:
         """``fmi3Terminate``; skipped after fmi3Error/fmi3Fatal."""

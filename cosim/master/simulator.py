@@ -191,6 +191,8 @@ class Simulator:
                                   or load_model_description(self.fmu_path))
         self.variables: dict[str, VariableInfo] = read_variables(self.model_description)
         self.time: float | None = None
+        #: the compiled loop's copy of :attr:`time` while it runs this simulator (a ctypes double), else None
+        self._clock: ctypes.c_double | None = None
         self.log: deque[tuple[int, str, str, float | None]] = deque(maxlen=max_log_messages)
         self.handle = None
         self._instance_name: str | None = None
@@ -256,7 +258,8 @@ class Simulator:
     def _on_log(self, status: int, category: bytes | None, message: bytes | None) -> None:
         msg = message.decode("utf-8", "replace") if message else ""
         cat = category.decode("utf-8", "replace") if category else ""
-        self.log.append((int(status), cat, msg, self.time))
+        clock = self._clock
+        self.log.append((int(status), cat, msg, self.time if clock is None else clock.value))
 
     def last_messages(self, time: float | None = None) -> list[str]:
         """The FMU's messages that explain a failure at ``time``, newest last.
