@@ -73,7 +73,8 @@ class Timing:
     loop_s : float
         The step loop (stepping, transfers, recording, progress).
     fmu_s : float
-        Time inside FMU calls (set inputs, ``fmi2DoStep``, get outputs) in the loop.
+        Time inside FMU calls (set inputs, ``fmi2DoStep``, get outputs) in the loop; on the compiled loop also
+        the few copies that gather each stage's inputs (one clock reading per stage and phase).
     master_s : float
         ``loop_s - fmu_s``: the master's own share of the loop.
     steps : int

@@ -180,18 +180,25 @@ static int64_t fail(Plan *p, int64_t kind, int64_t stage, int64_t block, int64_t
     return kind;
 }
 
+/* Timing: one clock reading after each stage's FMU calls; the time since the previous reading (the stage's
+ * FMU calls and the few copies gathering its inputs) is charged to the stage. */
+static void charge(const Plan *p, Stage *st, double *since) {
+    if (p->timing) {
+        double now = seconds();
+        st->fmu_seconds += now - *since;
+        *since = now;
+    }
+}
+
 /* gather and set the inputs of stage s */
 static int64_t set_inputs(Plan *p, int64_t s, int64_t k) {
     Stage *st = &p->stages[s];
     int64_t b;
-    double t0 = 0.0;
     moves(st->gather, st->n_gather);
-    if (p->timing) t0 = seconds();
     for (b = 0; b < st->n_writes; b++) {
         int status = call_values(st, &st->writes[b]);
         if (status > STATUS_WARNING) return fail(p, FAIL_SET, s, b, status, k);
     }
-    if (p->timing) st->fmu_seconds += seconds() - t0;
     return FAIL_NONE;
 }
 
@@ -200,8 +207,6 @@ static int64_t step_get(Plan *p, int64_t s, int64_t k, double t, double hh) {
     Stage *st = &p->stages[s];
     int64_t b;
     int status;
-    double t0 = 0.0;
-    if (p->timing) t0 = seconds();
     st->time = t;
     if (st->fmi == 3) {
         status = ((fmi3_step_fn)st->do_step)(st->instance, t, hh, true, st->event_needed, st->terminate,
@@ -218,7 +223,6 @@ static int64_t step_get(Plan *p, int64_t s, int64_t k, double t, double hh) {
         status = call_values(st, &st->reads[b]);
         if (status > STATUS_WARNING) return fail(p, FAIL_GET, s, b, status, k);
     }
-    if (p->timing) st->fmu_seconds += seconds() - t0;
     return FAIL_NONE;
 }
 
@@ -237,11 +241,13 @@ static int publishes(const Plan *p, const Stage *st, int64_t k) {
 
 static int64_t gauss_seidel(Plan *p, int64_t k, double t) {
     int64_t s, failed;
+    double since = p->timing ? seconds() : 0.0;
     for (s = 0; s < p->n_stages; s++) {
         Stage *st = &p->stages[s];
         if (st->decimation == 1 || k % st->decimation == 0) {
             if ((failed = set_inputs(p, s, k)) != FAIL_NONE) return failed;
             if ((failed = step_get(p, s, k, t, substep(p, st, k))) != FAIL_NONE) return failed;
+            charge(p, st, &since);
         }
         if (st->decimation > 1 && publishes(p, st, k)) moves(st->publish, st->n_publish);
     }
@@ -250,14 +256,20 @@ static int64_t gauss_seidel(Plan *p, int64_t k, double t) {
 
 static int64_t jacobi(Plan *p, int64_t k, double t) {
     int64_t s, failed;
+    double since = p->timing ? seconds() : 0.0;
     for (s = 0; s < p->n_stages; s++) {
-        const Stage *st = &p->stages[s];
-        if (k % st->decimation == 0 && (failed = set_inputs(p, s, k)) != FAIL_NONE) return failed;
+        Stage *st = &p->stages[s];
+        if (k % st->decimation == 0) {
+            if ((failed = set_inputs(p, s, k)) != FAIL_NONE) return failed;
+            charge(p, st, &since);
+        }
     }
     for (s = 0; s < p->n_stages; s++) {
-        const Stage *st = &p->stages[s];
-        if (k % st->decimation == 0 && (failed = step_get(p, s, k, t, substep(p, st, k))) != FAIL_NONE)
-            return failed;
+        Stage *st = &p->stages[s];
+        if (k % st->decimation == 0) {
+            if ((failed = step_get(p, s, k, t, substep(p, st, k))) != FAIL_NONE) return failed;
+            charge(p, st, &since);
+        }
     }
     for (s = 0; s < p->n_stages; s++) {
         const Stage *st = &p->stages[s];
