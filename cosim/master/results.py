@@ -26,7 +26,7 @@ __all__ = ["write_csv", "CsvWriter", "read_csv", "to_json", "write_json"]
 
 
 #: rows formatted at a time by :func:`write_csv` and :class:`CsvWriter` (bounds the text held in memory)
-CSV_BLOCK_ROWS = 4096
+CSV_BLOCK_ROWS = 1024
 
 
 def _row_format(is_float: Sequence[bool]) -> str:
