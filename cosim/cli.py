@@ -193,7 +193,7 @@ def cmd_run_ssp(args: argparse.Namespace) -> int:
             update, close = _progress_bar(stop, path.name)
             try:
                 run = simulate_system(system, stop_time=stop, step_size=step, algorithm=args.algorithm,
-                                      names="prefixed", progress=signals.guard(update))
+                                      names="prefixed", progress=signals.guard(update), max_steps=args.max_steps)
             finally:
                 close()
     finally:

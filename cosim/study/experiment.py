@@ -13,7 +13,7 @@ from typing import Callable, Mapping
 
 import numpy as np
 
-from cosim.master.execution import simulate_system
+from cosim.master.execution import MAX_RECORD_BYTES, simulate_system
 from cosim.master.results import write_csv, write_json
 from plant.signals import COMMANDS, ROAD_OUTPUTS, VEHICLE_OUTPUTS
 
@@ -21,7 +21,7 @@ from . import metrics as metrics_mod
 from .outputs import clear_run_files
 from .record import RunRecord
 from .report import write_run_report
-from .spec import RunSpec
+from .spec import MAX_STEPS, RunSpec
 
 __all__ = ["RESULT_COLUMNS", "run", "write_run_files"]
 
@@ -60,7 +60,9 @@ def run(spec: RunSpec, *, out_dir: str | Path | None = None, progress: Callable[
     started = time.perf_counter()
     outcome = simulate_system(spec.system(), stop_time=spec.stop_time, step_size=spec.step_size,
                               algorithm=spec.algorithm, record=RESULT_COLUMNS, names="flat", progress=progress,
-                              unpacked=unpacked)
+                              unpacked=unpacked, max_steps=spec.max_steps,
+                              # a --max-steps above the default also lifts the master's recording limit
+                              max_record_bytes=MAX_RECORD_BYTES if spec.max_steps <= MAX_STEPS else 2 ** 62)
     wall = time.perf_counter() - started
     result = outcome.samples if outcome.samples is not None else np.zeros(0, dtype=[("time", float)])
     p = spec.vehicle_params

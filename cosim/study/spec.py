@@ -88,6 +88,8 @@ class RunSpec:
         Typed start values per component (``road``, ``vehicle``, ``controller``) from ``--param``.
     vehicle_params
         The vehicle parameters the run uses (file values with the vehicle's overrides).
+    max_steps
+        The most communication steps the run may take (checked here; the master checks it again).
     """
 
     source: ScenarioSource
@@ -98,6 +100,7 @@ class RunSpec:
     algorithm: str
     parameters: Mapping[str, Mapping[str, object]] = field(default_factory=dict)
     vehicle_params: VehicleParams = field(default_factory=load_params)
+    max_steps: int = MAX_STEPS
 
     @property
     def scenario_name(self) -> str:
@@ -185,7 +188,7 @@ def make_run_spec(source: ScenarioSource, controller: str, fmus: CarFmus, *, ste
         raise ConfigurationError(f"--param: {exc}") from None
     _check_other_parameters(routed)
     frozen = MappingProxyType({c: MappingProxyType(v) for c, v in routed.items()})
-    return RunSpec(source, entry, fmus, float(step_size), float(stop), algorithm, frozen, vehicle)
+    return RunSpec(source, entry, fmus, float(step_size), float(stop), algorithm, frozen, vehicle, int(max_steps))
 
 
 def _check_features_are_sampled(source: ScenarioSource, step_size: float) -> None:
