@@ -112,13 +112,16 @@ def _spec(args: argparse.Namespace, source, controller: str, fmus: tuple[Path, s
                          max_steps=args.max_steps)
 
 
-def _run(spec, out_dir: Path | None, label: str, stop):
-    """Run one specification with a progress bar that also honours a requested stop (Ctrl-C, SIGTERM)."""
+def _run(spec, out_dir: Path | None, label: str, stop, extracted=None):
+    """Run one specification with a progress bar that also honours a requested stop (Ctrl-C, SIGTERM);
+    ``extracted`` (:class:`cosim.master.extraction.ExtractedFmus`) reuses FMUs extracted for earlier runs."""
     from .study.experiment import run
 
     update, close = _progress_bar(spec.stop_time, label)
+    unpacked = None if extracted is None else extracted.folders(
+        [spec.fmus.road, spec.fmus.vehicle, spec.fmus.controller])
     try:
-        return run(spec, out_dir=out_dir, progress=stop.guard(update))
+        return run(spec, out_dir=out_dir, progress=stop.guard(update), unpacked=unpacked)
     finally:
         close()
 
@@ -229,6 +232,9 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    import tempfile
+
+    from .master.extraction import ExtractedFmus
     from .master.results import to_json, write_json
     from .study.outputs import prepare_output_folder, run_folder
     from .study.record import RunRecord
@@ -247,10 +253,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
         raise UsageError("two scenarios have the same name (their run folders would clash)")
     records: list[RunRecord] = []
     failed: list[str] = []
-    with StopSignals() as stop:
+    with StopSignals() as stop, tempfile.TemporaryDirectory(prefix="cosim_compare_") as tmp:
+        extracted = ExtractedFmus(tmp)  # each FMU file unzipped once for every pair that uses it
         for spec, folder in zip(specs, folders):
             name = f"{spec.scenario_name}/{spec.controller.name}"
-            record = _run(spec, folder, name, stop)
+            record = _run(spec, folder, name, stop, extracted)
             records.append(record)
             if stop.requested:
                 break

@@ -25,14 +25,14 @@ import signal
 import tempfile
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from distributed import WorkerPlugin
-from fmpy import extract
 
 from cosim.master.errors import CosimError, one_line
+from cosim.master.extraction import ExtractedFmus
 from plant.params import ParameterError
 from plant.scenario import ScenarioError
 
@@ -77,22 +77,16 @@ class RunOutcome:
     worker: str = ""
 
 
-@dataclass
-class FmuCache:
-    """Extracted FMU folders of this process, one per FMU file (path, mtime, size).
+class FmuCache(ExtractedFmus):
+    """The extracted FMU folders of this worker process (:class:`cosim.master.extraction.ExtractedFmus`), in the
+    Dask worker's local directory (a temporary directory outside a worker, removed at exit)."""
 
-    Parameters
-    ----------
-    root
-        Where to extract; default the Dask worker's local directory, else a temporary directory.
-    """
+    def __init__(self, root: Path | None = None) -> None:
+        super().__init__(root if root is not None else Path(tempfile.gettempdir()))
+        self._chosen = root is not None
 
-    root: Path | None = None
-    _folders: dict[str, tuple[tuple[int, int], Path]] = field(default_factory=dict)
-    _own_root: str | None = None
-
-    def _root(self) -> Path:
-        if self.root is None:
+    def folder(self, fmu: str | Path) -> Path:
+        if not self._chosen:
             try:
                 from distributed import get_worker
 
@@ -100,33 +94,10 @@ class FmuCache:
                 base.mkdir(parents=True, exist_ok=True)
                 self.root = Path(tempfile.mkdtemp(prefix="cosim-fmus-", dir=base))
             except (ImportError, ValueError):  # not in a Dask worker
-                self._own_root = tempfile.mkdtemp(prefix="cosim-fmus-")
-                self.root = Path(self._own_root)
-                atexit.register(shutil.rmtree, self._own_root, True)
-        self.root.mkdir(parents=True, exist_ok=True)
-        return self.root
-
-    def folder(self, fmu: str | Path) -> Path:
-        """The extracted folder of ``fmu``, extracting it on first use (or after it changed)."""
-        path = Path(fmu).resolve()
-        st = path.stat()
-        stamp = (st.st_mtime_ns, st.st_size)
-        known = self._folders.get(str(path))
-        if known is not None and known[0] == stamp:
-            return known[1]
-        if known is not None:
-            shutil.rmtree(known[1], ignore_errors=True)
-        target = Path(tempfile.mkdtemp(prefix=f"{path.stem}-", dir=self._root()))
-        extract(str(path), unzipdir=str(target))
-        self._folders[str(path)] = (stamp, target)
-        return target
-
-    def folders(self, fmus: tuple[str, ...]) -> dict[str, Path]:
-        """Extracted folders of ``fmus`` by FMU path (the master's ``unpacked=`` mapping)."""
-        return {f: self.folder(f) for f in fmus}
-
-    def __len__(self) -> int:
-        return len(self._folders)
+                self.root = Path(tempfile.mkdtemp(prefix="cosim-fmus-"))
+                atexit.register(shutil.rmtree, str(self.root), True)
+            self._chosen = True
+        return super().folder(fmu)
 
 
 _CACHE = FmuCache()
