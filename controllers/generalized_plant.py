@@ -52,6 +52,9 @@ MEAS_OUTPUTS: list[str] = [f"y_{m}" for m in MEASURED]
 PERF_SIGNALS: list[str] = ["heave_acc", "roll", "roll_rate", "roll_acc", "pitch", "pitch_rate"]
 DEFL_OUTPUTS: list[str] = [f"z_defl_{c}" for c in CORNERS]
 PERF_OUTPUTS: list[str] = [f"z_{s}" for s in PERF_SIGNALS] + DEFL_OUTPUTS + [f"z_{u}" for u in CONTROL_INPUTS]
+#: weighting choices of the body accelerations (issue 11): the thesis's shapes or the ISO 2631-1 Annex A filters
+HEAVE_WEIGHTINGS = ("thesis", "iso")          # (5.11) second-order W_k, or the Annex A W_k (6 states)
+ROLL_ACC_WEIGHTINGS = ("first-order", "iso")  # (3.31), or the Annex A W_e (4 states)
 
 
 @dataclass(frozen=True)
@@ -100,9 +103,41 @@ class HinfWeights:
     noise_acc: float = 0.05
     # internal unit of the command forces [N]
     force_scale: float = 1000.0
+    # ISO 2631 objectives (issue 11): which W_k on the heave acceleration, W_e on the roll acceleration (then
+    # divided by roll_acc.scale), and W_e on the pitch acceleration divided by pitch_acc_scale (0: no output)
+    heave_weighting: str = "thesis"
+    roll_acc_weighting: str = "first-order"
+    pitch_acc_scale: float = 0.0
+    # run-time allocation (controllers.hinf): "thesis" = CA1 (+ CA2 with reallocate), "qp" = the four damper
+    # forces closest to the request in the body-acceleration metric G^T diag(alloc) G + reg I (G: the design
+    # model's heave/roll/pitch acceleration per actuator force), the ARB force lag made up by the dampers
+    allocation: str = "thesis"
+    alloc_heave: float = 1.0
+    alloc_roll: float = 1.0
+    alloc_pitch: float = 1.0
+    alloc_reg: float = 0.05
+    damper_boost: float = 1.0
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "HinfWeights":
+        """The inverse of :meth:`as_dict` (nested FirstOrderSpec dicts; unknown keys rejected)."""
+        kw = {}
+        for k, v in data.items():
+            if k not in cls.__dataclass_fields__:
+                raise ValueError(f"unknown H-inf weight {k!r}")
+            kw[k] = FirstOrderSpec(**v) if isinstance(v, dict) else v
+        return cls(**kw)
+
+    def perf_signals(self) -> list[str]:
+        """The weighted body signals of this weight set (``pitch_acc`` only with ``pitch_acc_scale`` > 0)."""
+        return PERF_SIGNALS + (["pitch_acc"] if self.pitch_acc_scale > 0 else [])
+
+    def perf_outputs(self) -> list[str]:
+        """The performance outputs z of this weight set, in the plant's order."""
+        return [f"z_{s}" for s in self.perf_signals()] + DEFL_OUTPUTS + [f"z_{u}" for u in CONTROL_INPUTS]
 
     def noise_levels(self) -> np.ndarray:
         """Noise level of each of :data:`MEASURED` (the measurement scaling)."""
@@ -157,11 +192,18 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
         blocks.append(control.ss(np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((1, 0)), [[1.0 / nl, 1.0]],
                                  inputs=[m, f"n_{m}"], outputs=[f"y_{m}"], name=f"sensor_{m}"))
     # performance weights
+    if w.heave_weighting not in HEAVE_WEIGHTINGS or w.roll_acc_weighting not in ROLL_ACC_WEIGHTINGS:
+        raise ValueError(f"heave_weighting in {HEAVE_WEIGHTINGS}, roll_acc_weighting in {ROLL_ACC_WEIGHTINGS}")
     perf = {
-        "heave_acc": W.wk_second_order() / w.heave_acc_scale,  # (5.11)
-        "roll": w.roll.tf(), "roll_rate": w.roll_rate.tf(), "roll_acc": w.roll_acc.tf(),  # (3.31)
+        "heave_acc": (W.wk_second_order() if w.heave_weighting == "thesis"  # (5.11)
+                      else W.iso2631_design_filter("Wk")) / w.heave_acc_scale,  # ISO 2631-1 Annex A
+        "roll": w.roll.tf(), "roll_rate": w.roll_rate.tf(),
+        "roll_acc": (w.roll_acc.tf() if w.roll_acc_weighting == "first-order"  # (3.31)
+                     else W.iso2631_design_filter("We") / w.roll_acc.scale),
         "pitch": w.pitch.tf(), "pitch_rate": w.pitch_rate.tf(),
     }
+    if w.pitch_acc_scale > 0:
+        perf["pitch_acc"] = W.iso2631_design_filter("We") / w.pitch_acc_scale
     for s, tf in perf.items():
         blocks.append(_named_ss(tf, s, f"z_{s}", f"W_{s}"))
     # suspension deflection zdef = T [z, theta, phi] - z_t (4.2), weighted statically
@@ -179,17 +221,19 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
         lf = w.damper_low_frequency_factor if damper else w.arb_low_frequency_factor
         tf = W.control_effort_weight_low_frequency(wb, size / w.force_scale, lf)
         blocks.append(_named_ss(tf, u, f"z_{u}", f"W_{u}"))
+    outputs = w.perf_outputs() + MEAS_OUTPUTS
     P = control.interconnect(
-        blocks, inplist=EXOGENOUS + CONTROL_INPUTS, outlist=PERF_OUTPUTS + MEAS_OUTPUTS,
-        inputs=EXOGENOUS + CONTROL_INPUTS, outputs=PERF_OUTPUTS + MEAS_OUTPUTS, name="P",
+        blocks, inplist=EXOGENOUS + CONTROL_INPUTS, outlist=outputs,
+        inputs=EXOGENOUS + CONTROL_INPUTS, outputs=outputs, name="P",
         check_unused=False,
     )
     return control.ss(P)
 
 
-def dimensions() -> dict:
-    """Sizes of the signal groups: nw, nu, nz, ny."""
-    return {"nw": len(EXOGENOUS), "nu": len(CONTROL_INPUTS), "nz": len(PERF_OUTPUTS), "ny": len(MEAS_OUTPUTS)}
+def dimensions(w: HinfWeights | None = None) -> dict:
+    """Sizes of the signal groups: nw, nu, nz, ny (nz of the weight set ``w``, default the thesis structure)."""
+    nz = len(w.perf_outputs()) if w is not None else len(PERF_OUTPUTS)
+    return {"nw": len(EXOGENOUS), "nu": len(CONTROL_INPUTS), "nz": nz, "ny": len(MEAS_OUTPUTS)}
 
 
 __all__ = ["HinfWeights", "FirstOrderSpec", "generalized_plant", "dimensions", "EXOGENOUS", "CONTROL_INPUTS",

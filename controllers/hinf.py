@@ -34,17 +34,21 @@ from plant.linear_model import DISTURBANCE_NAMES, MEASURED_DISTURBANCE_NAMES, fu
 from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS, per_corner
 
-from .allocation import allocate
+from .allocation import ALLOCATIONS, BoxQp, allocate, qp_damping
 from .artifact import DesignArtifact
-from .generalized_plant import (CONTROL_INPUTS, MEASURED, PERF_OUTPUTS, HinfWeights,
-                                generalized_plant)
+from .tuning import artifact_record, load_tuned, record_digest
+from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, generalized_plant
 
-DESIGN_VERSION = "hinf-ca-2"
+DESIGN_VERSION = "hinf-ca-3"
 CONTROLLER_NAME = "hinf-ca"
 DEFAULT_REALLOCATE = False
 
-# The one weight set (all scenarios), reasons in the module docstring of generalized_plant and in WEIGHT_NOTES.
-WEIGHTS = HinfWeights()
+# The thesis-structure weight set (tuned by hand on the four thesis scenarios, reasons in WEIGHT_NOTES).
+THESIS_WEIGHTS = HinfWeights()
+#: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
+TUNING: dict | None = load_tuned(CONTROLLER_NAME)
+# The one weight set (all scenarios): the tuned one (issue 11) when controllers/tuned/hinf-ca.json exists.
+WEIGHTS = HinfWeights.from_dict(TUNING["best"]["weights"]) if TUNING else THESIS_WEIGHTS
 WEIGHT_NOTES = {
     "heave_acc": "W_k (5.11) / 0.1 m/s^2: the ISO 2631 vertical band; heavier than 0.2-0.5 kept two-bumps W_k below passive",
     "roll": "(3.31) M=2, A=0.02, w_B=0.7 Hz, /0.5 deg: integral-like, removes steady roll in turns; A=1e-3 made "
@@ -66,8 +70,11 @@ _DEFL_INDEX = [MEASUREMENTS.index(m) for m in per_corner("defl_rate")]
 
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeights = WEIGHTS) -> dict:
     """Everything the design depends on (hashed by :func:`controllers.artifact.cached_design`)."""
-    return {"design_version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time,
-            "weights": weights.as_dict()}
+    out = {"design_version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time,
+           "weights": weights.as_dict()}
+    if TUNING is not None and weights == WEIGHTS:
+        out["tuning_record"] = record_digest(TUNING)  # the artifact embeds the record: a new record, a new artifact
+    return out
 
 
 def _physical_controller(K: control.StateSpace, w: HinfWeights) -> control.StateSpace:
@@ -115,6 +122,8 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
     Dd[:, _MEAS_INDEX] = Kd.D
     CLk = P.lft(K)  # closed loop of the generalized plant with K (possibly reduced), w -> z
     poles = CLk.poles()
+    if weights.allocation not in ("thesis", "qp"):
+        raise ValueError(f"hinf-ca: unknown allocation {weights.allocation!r} (use 'thesis' or 'qp')")
     info = {
         "weights": weights.as_dict(),
         "weight_notes": WEIGHT_NOTES,
@@ -128,15 +137,47 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         "controller_order": K.nstates,
         "discretisation": f"bilinear (Tustin), T = {sample_time} s",
         "closed_loop_max_real_pole": float(np.max(poles.real)),
-        "channel_norms": channel_norms(CLk),
+        "channel_norms": channel_norms(CLk, weights.perf_outputs()),
         "reallocate": DEFAULT_REALLOCATE,
+        "allocation": weights.allocation,
+        "damper_boost": weights.damper_boost,
         "sample_time": sample_time,
     }
+    if TUNING is not None and weights == WEIGHTS:
+        info["tuning"] = artifact_record(TUNING)
     Aaw, Baw, Caw = anti_windup_model(params, sample_time)
     matrices = {"Ak": Kd.A, "Bk": Bd, "Ck": Kd.C, "Dk": Dd,
                 "Ac": Kp.A, "Bc": Kp.B, "Cc": Kp.C, "Dc": Kp.D,
-                "Aaw": Aaw, "Baw": Baw, "Caw": Caw}
+                "Aaw": Aaw, "Baw": Baw, "Caw": Caw, "M_alloc": allocation_metric(params, weights)}
     return DesignArtifact(CONTROLLER_NAME, matrices, info)
+
+
+def allocation_metric(params: VehicleParams, w: HinfWeights) -> np.ndarray:
+    """The 6 x 6 metric of the ``"qp"`` allocation: G^T diag(alloc) G + reg mean(diag) I.
+
+    G (3 x 6) is the heave, roll and pitch acceleration of the design model per actuator force (the rows of B of
+    (4.8)); the allocation then keeps the body accelerations of the request where the dampers cannot deliver
+    the forces themselves.  ``alloc_reg`` keeps the metric positive definite (the dampers have one more degree
+    of freedom, warp, than the body accelerations) and ties each force to its own request.
+    """
+    car = full_car_model(params, nominal_damping=True)
+    G = np.asarray(car.B)[[1, 3, 5], :6]
+    M = G.T @ np.diag([w.alloc_heave, w.alloc_roll, w.alloc_pitch]) @ G
+    return M + w.alloc_reg * float(np.mean(np.diag(M))) * np.eye(6)
+
+
+def design_with(params: VehicleParams, weights: dict, sample_time: float = 1e-3) -> DesignArtifact:
+    """:func:`design` with weight overrides in JSON form (the tuner's entry point); ``"roll.bandwidth_hz"``
+    style keys are not used: nested specs are dicts, e.g. ``{"roll": {"low_gain": 0.01}}``."""
+    return design(params, sample_time, weights=weights_with(weights))
+
+
+def weights_with(overrides: dict, base: HinfWeights | None = None) -> HinfWeights:
+    """``base`` (default :data:`WEIGHTS`) with overrides; a nested FirstOrderSpec may be given in part."""
+    d = (base or WEIGHTS).as_dict()
+    for k, v in overrides.items():
+        d[k] = {**d[k], **v} if isinstance(v, dict) and isinstance(d.get(k), dict) else v
+    return HinfWeights.from_dict(d)
 
 
 def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
@@ -220,9 +261,9 @@ def hinf_norm(sys: control.StateSpace, n_freq: int = 400) -> float:
     return float(max(s.max(), peak(wf).max(), np.linalg.norm(sys.dcgain() if sys.nstates else sys.D, 2)))
 
 
-def channel_norms(CLk: control.StateSpace) -> dict:
+def channel_norms(CLk: control.StateSpace, names: Sequence[str]) -> dict:
     """||T_{z_i w}||_inf of each performance output (row of the closed loop w -> z), ``control.norm``."""
-    return {name: float(control.norm(CLk[i, :], p="inf")) for i, name in enumerate(PERF_OUTPUTS)}
+    return {name: float(control.norm(CLk[i, :], p="inf")) for i, name in enumerate(names)}
 
 
 class HinfCaController:
@@ -260,6 +301,12 @@ class HinfCaController:
         if self._anti_windup:
             self._Aaw, self._Baw, self._Caw = m["Aaw"], m["Baw"], m["Caw"]
             self._xaw = np.zeros(self._Aaw.shape[0])
+        self._allocation = artifact.info.get("allocation", "thesis")
+        self._boost = float(artifact.info.get("damper_boost", 1.0))
+        if self._allocation == "qp":
+            M = np.asarray(m["M_alloc"], dtype=float)
+            self._qp = BoxQp(M[:4, :4])
+            self._arb_correction = np.linalg.solve(M[:4, :4], M[:4, 4:6])
         self._a_lin = math.exp(-sample_time / params.arb_tau)
         self._tau_arb = params.arb_tau
         self._rate_max = params.arb_force_rate_max
@@ -283,10 +330,21 @@ class HinfCaController:
         self._x = self._A @ self._x + self._B @ y
         self.last_forces = f
         c0 = self._c0
-        damper = [c0 * v[p] + float(f[p]) for p in range(4)]   # (5.4): total force = c^0 zdef' + deviation
-        cmd = allocate(damper, [float(f[4]), float(f[5])], v, self._c_min, self._c_max, self._f_max,
-                       reallocate=self._reallocate, c_nominal=c0)
-        if self._anti_windup:
+        g = self._boost
+        if self._allocation == "qp":
+            # dampers: closest forces in the body-acceleration metric, with the ARB force the actuator has not
+            # delivered yet (its limited model, f_act) made up by them; ARBs: the saturated request
+            gap = np.array(self._f_act) - f[4:6]
+            corr = self._arb_correction @ gap
+            damper = [c0 * v[p] + g * float(f[p]) - float(corr[p]) for p in range(4)]
+            fm = self._f_max
+            cmd = qp_damping(damper, v, self._qp, self._c_min, self._c_max, c_nominal=c0) + [
+                min(max(float(f[4]), -fm), fm), min(max(float(f[5]), -fm), fm)]
+        else:
+            damper = [c0 * v[p] + g * float(f[p]) for p in range(4)]   # (5.4): total force = c^0 zdef' + deviation
+            cmd = allocate(damper, [float(f[4]), float(f[5])], v, self._c_min, self._c_max, self._f_max,
+                           reallocate=self._reallocate, c_nominal=c0)
+        if self._anti_windup or self._allocation == "qp":
             self._advance_actuators([float(f[4]), float(f[5])], cmd[4:6])
         return cmd
 
@@ -301,7 +359,8 @@ class HinfCaController:
             target = min(max(commanded[i], -fmax), fmax)
             rate = min(max((target - self._f_act[i]) / tau, -rmax), rmax)
             self._f_act[i] += rate * ts
-        self._xaw = self._Aaw @ self._xaw + self._Baw @ np.array(gap)
+        if self._anti_windup:
+            self._xaw = self._Aaw @ self._xaw + self._Baw @ np.array(gap)
 
 
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:
@@ -342,6 +401,7 @@ def summary(artifact: DesignArtifact) -> dict:
         "discretisation": info.get("discretisation"),
         "channel_norms": info.get("channel_norms"),
         "reallocate": info.get("reallocate"),
+        "allocation": info.get("allocation", "thesis"),
     }
 
 

@@ -133,6 +133,11 @@ def design(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeig
     return DesignArtifact(CONTROLLER_NAME, mats, info)
 
 
+def design_with(params: VehicleParams, weights: dict, sample_time: float = 1e-3) -> DesignArtifact:
+    """:func:`design` with weight overrides (``LpvWeights`` field names; the tuner's entry point)."""
+    return design(params, sample_time, weights=dataclasses.replace(WEIGHTS, **weights))
+
+
 def interpolated_controller(artifact: DesignArtifact, rho) -> tuple[np.ndarray, ...]:
     """Continuous (Ak, Bk, Ck, Dk) at a frozen rho (4 deflection velocities [m/s]) by the box coordinates."""
     sched = artifact.info["scheduled"]
@@ -252,6 +257,8 @@ class LpvHinfController:
         self._rho_max = float(info["rho_max"])
         self._y_inv = 1.0 / np.asarray(info["y_scale"])
         self._u_scale = np.asarray(info["u_scale"])
+        self._force_box = LpvWeights(**{k: v for k, v in info["weights"].items()
+                                        if k in LpvWeights.__dataclass_fields__}).out_of_box == "force"
         self._c0 = params.c_nominal
         self._c_min, self._c_max = params.damper_c_min, params.damper_c_max
         self._f_max = params.arb_force_max
@@ -272,7 +279,14 @@ class LpvHinfController:
         out = (alpha @ self._phi).reshape(self._shape) @ self._v
         self._v[:k] = out[:k]
         u = out[k:] * self._u_scale
-        c = np.clip(self._c0 + u[:4], self._c_min, self._c_max)
+        cu = u[:4]
+        if self._force_box:
+            # beyond the box the deviation force saturates at c_u rho_max: c = c^0 + c_u clip(v) / v
+            v = meas[14:18]
+            big = np.abs(v) > self._rho_max
+            if big.any():
+                cu = np.where(big, cu * self._rho_max / np.maximum(np.abs(v), self._rho_max), cu)
+        c = np.clip(self._c0 + cu, self._c_min, self._c_max)
         f = np.clip(u[4:], -self._f_max, self._f_max)
         return [float(c[0]), float(c[1]), float(c[2]), float(c[3]), float(f[0]), float(f[1])]
 

@@ -72,10 +72,21 @@ class LpvWeights:
     a_x: float = 3.0                    # [m/s^2]
     a_y: float = 3.0                    # [m/s^2]
     noise_scale: float = 1.0            # multiplies the (5.13) noise levels
+    # ISO 2631 objectives (issue 11), low order to keep the LMIs small: W_e approximated by its 1 Hz
+    # a-v transition as a first-order low-pass (1 state each), on the roll acceleration (instead of the static
+    # 1/roll_acc_size) and on the pitch acceleration (pitch_acc_size > 0); W_k stays (5.11), the thesis's
+    # second-order approximation of W_k
+    roll_acc_weighting: str = "static"  # "static" | "we1"
+    pitch_acc_size: float = 0.0         # [rad/s^2], 0 = not weighted
+    # run time beyond the box (controllers.lpv): "clip" = rho clipped for the interpolation only, the damper
+    # coefficient deviation acts at the true zdef' (the thesis's); "force" = the deviation force saturates at
+    # the box edge, c = c^0 + c_u clip(zdef') / zdef', so the loop is the certified LPV system at
+    # rho = clip(zdef') for every zdef' (and the damper tends to c^0 as |zdef'| grows)
+    out_of_box: str = "clip"
 
     def as_dict(self) -> dict:
-        """The numbers, for the artifact's ``info["weights"]``."""
-        return {k: float(v) for k, v in asdict(self).items()}
+        """The numbers (and the two choices), for the artifact's ``info["weights"]``."""
+        return {k: (v if isinstance(v, str) else float(v)) for k, v in asdict(self).items()}
 
 
 # expected sizes of the car states (normalisation of states and measurements)
@@ -203,8 +214,14 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     wk = W.wk_second_order() * (1.0 / wt.heave_acc_size)                                          # (5.11)
     w_roll = W.first_order_weight(wt.roll_M, wt.roll_A, wt.roll_wb) * (1.0 / wt.roll_size)       # (3.31)
     # signals feeding the weights: (kind, index, weight); kind "x" = car state, "acc" = body acceleration
+    we1 = control.tf([1.0], [1.0 / (2 * np.pi * 1.0), 1.0])  # W_e's 1 Hz a-v transition, first order
+    if wt.roll_acc_weighting not in ("static", "we1"):
+        raise ValueError(f"roll_acc_weighting {wt.roll_acc_weighting!r}: use 'static' or 'we1'")
+    roll_acc_w = 1.0 / wt.roll_acc_size if wt.roll_acc_weighting == "static" else we1 * (1.0 / wt.roll_acc_size)
     perf = [("acc", 0, wk), ("x", 2, w_roll), ("x", 3, 1.0 / wt.roll_rate_size),
-            ("acc", 1, 1.0 / wt.roll_acc_size), ("x", 4, 1.0 / wt.pitch_size)]
+            ("acc", 1, roll_acc_w), ("x", 4, 1.0 / wt.pitch_size)]
+    if wt.pitch_acc_size > 0:
+        perf.append(("acc", 2, we1 * (1.0 / wt.pitch_acc_size)))
     if wt.pitch_rate_size > 0:
         perf.append(("x", 5, 1.0 / wt.pitch_rate_size))
     if wt.defl_size > 0:  # zdef_p = D_p x (static)

@@ -46,13 +46,34 @@ front and rear ARB (16 linear equations); for a_x it is the free pitched equilib
 produce no pitch moment and the dampers none in steady state, so fighting the static pitch would only spend the
 dampers' authority (pitch is low priority, Table 5.1).
 
+ISO comfort objective (issue 11, ``weights["iso"]``).  Frequency-shaped LQR: the ISO 2631-1 weightings
+(Annex A, :func:`controllers.weights.iso2631_design_filter`: W_k on the heave acceleration, W_e on the roll
+and pitch accelerations) become controller states x_f, driven by the body accelerations of the design model
+a = C_a x + D_a u + D_m w_m (the rows heave_rate', roll_rate', pitch_rate' of the model);
+the cost adds int sum_i (alpha_i / a_max,i)^2 (W_i a_i)^2 dt to (3.5).  The augmented state xi = [x, x_f],
+xi' = A_xi xi + B_xi u; the gain K = [K_x, K_f] is the LQR of the augmented problem (cross terms included).
+At run time x_f is integrated (ZOH of the filters) from the model's accelerations evaluated with the measured
+states and the actuator forces the car delivers (copies of the damper and ARB lags, as for the actuator model).
+A steady a_y, a_x gives zero filter states (the weightings block DC), so the feedforward keeps X_f = 0.
+
+Allocation (``weights["allocation"]``):
+
+* ``"thesis"``: CA1 + CA2 (Fig. 5.3), unchanged.
+* ``"qp"``: the ARB commands are the LQR's (saturated); the four damper forces minimise the Hamiltonian of the
+  LQR over what the semi-active dampers can deliver, (F - F*)^T R~_dd (F - F*) with F_p in [c_min v_p, c_max v_p]
+  (:func:`controllers.allocation.qp_damping`); the target F* is the LQR request plus the correction for the
+  ARB force the 5 Hz actuator has not yet delivered, F* = c^0 v + g u_d - R~_dd^-1 R~_da (F^_arb - u_arb)
+  (the Hamiltonian minimised over the dampers with the ARBs at their delivered force).  ``damper_boost`` g
+  scales the damper request (g > 1 pushes the clipped law towards the on-off Skyhook-like limit).
+
 Run time (1 ms)
 ---------------
-u = U w_m - K (x - X w_m); damper force request F_des,p = c^0 zdef,p' + u_d,p (nominal part plus the LQR
-deviation), then CA1 + CA2 (``allocate(..., reallocate=True)``, Fig. 5.3).
+u = U w_m - K (x - X w_m); damper force request F_des,p = c^0 zdef,p' + g u_d,p (nominal part plus the LQR
+deviation), then CA1 + CA2 (``allocate(..., reallocate=True)``, Fig. 5.3) or the ``"qp"`` allocation.
 """
 from __future__ import annotations
 
+import json
 import math
 import time
 from typing import Sequence
@@ -60,20 +81,23 @@ from typing import Sequence
 import control
 import numpy as np
 
-from plant.linear_model import full_car_model
+from plant.linear_model import _deflection_maps, corner_matrix, full_car_model
 from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS
 
-from .allocation import allocate
-from .artifact import DesignArtifact
+from .allocation import (ALLOCATIONS, BoxQp, allocate, damper_force_box, end_stop_damping, qp_coefficient,
+                         qp_damping)
+from .artifact import DesignArtifact, _jsonable
+from .tuning import artifact_record, load_tuned, record_digest
+from .weights import iso2631_design_filter
 
-DESIGN_VERSION = "lqr-2"
+DESIGN_VERSION = "lqr-3"
 
 DEG = math.pi / 180.0
 
 # (3.4) normalisation: largest desired response x_max / input u_max, and relative weights alpha / beta.
-# One set for every scenario (7.2); the scenario is never read.
-DEFAULT_WEIGHTS: dict = {
+# The thesis-structure weight set (CA1 + CA2, no ISO filters): reproduces the thesis-structure figures.
+THESIS_WEIGHTS: dict = {
     "model": "thesis",
     # Q2 on the states: (alpha, x_max)
     "q2": {
@@ -81,6 +105,8 @@ DEFAULT_WEIGHTS: dict = {
         "roll": (1.0, 1.0 * DEG), "roll_rate": (3.0, 5.0 * DEG),
         "pitch": (0.3, 1.0 * DEG), "pitch_rate": (0.3, 5.0 * DEG),
         "wheel_z": (0.1, 0.05), "wheel_v": (0.1, 1.0),
+        # suspension travel (issue 11): the four deflections z_p - z_t,p; alpha 0 = not weighted
+        "deflection": (0.0, 0.05),
     },
     # Q1 on the state derivatives: body accelerations high, pitch acceleration low (5.5.1); ARB force rate
     "q1": {
@@ -88,14 +114,23 @@ DEFAULT_WEIGHTS: dict = {
         "damper_rate": (0.0, 1.0e5), "arb_rate": (1.0, 2.0e4),
     },
     # R on the inputs: (beta, u_max)
-    "r": {"damper": (1.0, 1000.0), "arb": (10.0, 3095.0)},
+    "r": {"damper": (1.0, 1000.0), "arb": (10.0, 3095.0), "arb_warp": (0.0, 3095.0)},
     "feedforward": True,
     "roll_share_front": 0.5,
+    # ISO 2631 objectives (frequency-shaped LQR): (alpha, a_max); alpha = 0 leaves the filter out
+    "iso": {"heave_wk": (0.0, 1.0), "roll_we": (0.0, 1.0), "pitch_we": (0.0, 1.0)},
+    "allocation": "thesis",
+    "damper_boost": 1.0,
+    # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
+    # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
+#: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
+TUNING: dict | None = load_tuned("lqr-ca")
 
-def _weights(overrides: dict | None) -> dict:
-    w = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULT_WEIGHTS.items()}
+
+def _merge(base: dict, overrides: dict | None) -> dict:
+    w = {k: (dict(v) if isinstance(v, dict) else v) for k, v in base.items()}
     for k, v in (overrides or {}).items():
         if isinstance(v, dict):
             w[k].update(v)
@@ -104,10 +139,80 @@ def _weights(overrides: dict | None) -> dict:
     return w
 
 
+#: the default weight set, one for every scenario (7.2; the scenario is never read): the tuned one (issue 11)
+#: when controllers/tuned/lqr-ca.json exists, else the thesis-structure set
+DEFAULT_WEIGHTS: dict = _merge(THESIS_WEIGHTS, TUNING["best"]["weights"]) if TUNING else _merge(THESIS_WEIGHTS, {})
+
+
+def _weights(overrides: dict | None) -> dict:
+    return _merge(DEFAULT_WEIGHTS, overrides)
+
+
+def _is_default(w: dict) -> bool:
+    return json.dumps(_jsonable(w), sort_keys=True) == json.dumps(_jsonable(DEFAULT_WEIGHTS), sort_keys=True)
+
+
+_ISO_SIGNALS = (("heave_wk", "Wk", 0), ("roll_we", "We", 1), ("pitch_we", "We", 2))  # (key, weighting, acc row)
+
+
+def iso_filters(weights: dict):
+    """The ISO design filters of a weight set: list of (key, acceleration index, StateSpace, weight)."""
+    out = []
+    for key, name, row in _ISO_SIGNALS:
+        alpha, a_max = weights["iso"][key]
+        if alpha > 0:
+            out.append((key, row, iso2631_design_filter(name), (alpha / a_max) ** 2))
+    return out
+
+
+def shaped_problem(A, B, Bm, Q1, Q2, R, filters):
+    """The frequency-shaped LQR problem: augmented (A, B, B_m) and the cost (Q~, R~, N~) with the filters."""
+    n, m = B.shape
+    acc_rows = [1, 3, 5]
+    Ca, Da, Dm = A[acc_rows], B[acc_rows], Bm[acc_rows]
+    nf = sum(f.nstates for _, _, f, _ in filters)
+    N = n + nf
+    Aa = np.zeros((N, N))
+    Ba = np.zeros((N, m))
+    Bma = np.zeros((N, Bm.shape[1]))
+    Aa[:n, :n], Ba[:n], Bma[:n] = A, B, Bm
+    Cz, Dz, wz = [], [], []
+    off = n
+    for _, row, f, q in filters:
+        k = f.nstates
+        Af, Bf, Cf = np.asarray(f.A), np.asarray(f.B)[:, 0], np.asarray(f.C)[0]
+        sl = slice(off, off + k)
+        Aa[sl, sl] = Af
+        Aa[sl, :n] = np.outer(Bf, Ca[row])
+        Ba[sl] = np.outer(Bf, Da[row])
+        Bma[sl] = np.outer(Bf, Dm[row])
+        cz = np.zeros(N)
+        cz[sl] = Cf
+        Cz.append(cz)
+        Dz.append(np.zeros(m))  # strictly proper filters (no band-limiting low-pass): no feedthrough
+        wz.append(q)
+        off += k
+    # (3.5) on the car part, extended with zeros for the filter states
+    Qt = np.zeros((N, N))
+    Qt[:n, :n] = A.T @ Q1 @ A + Q2
+    Nt = np.zeros((N, m))
+    Nt[:n] = A.T @ Q1 @ B
+    Rt = B.T @ Q1 @ B + R
+    if Cz:
+        Cz, Dz, W = np.array(Cz), np.array(Dz), np.diag(wz)
+        Qt += Cz.T @ W @ Cz
+        Nt += Cz.T @ W @ Dz
+        Rt += Dz.T @ W @ Dz
+    return Aa, Ba, Bma, 0.5 * (Qt + Qt.T), 0.5 * (Rt + Rt.T), Nt
+
+
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, weights: dict | None = None) -> dict:
     """Everything the design depends on: ride parameters, weights, sample time and the design-code version."""
-    return {"version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time,
-            "weights": _weights(weights)}
+    w = _weights(weights)
+    out = {"version": DESIGN_VERSION, "params": ride_parameters(params), "sample_time": sample_time, "weights": w}
+    if TUNING is not None and _is_default(w):
+        out["tuning_record"] = record_digest(TUNING)  # the artifact embeds the record: a new record, a new artifact
+    return out
 
 
 def _car(p: VehicleParams):
@@ -150,16 +255,23 @@ def cost_matrices(p: VehicleParams, weights: dict | None = None):
     q2 = w["q2"]
     d2 = [q(q2["heave"]), q(q2["heave_rate"]), q(q2["roll"]), q(q2["roll_rate"]), q(q2["pitch"]),
           q(q2["pitch_rate"])] + [q(q2["wheel_z"])] * 4 + [q(q2["wheel_v"])] * 4
+    Q2 = np.diag(d2)
+    defl = q2.get("deflection", (0.0, 1.0))
+    if defl[0] > 0:  # suspension travel to the bump stops: q sum_p (z_p - z_t,p)^2 (4.2)
+        Dm = _deflection_maps(p)[0]
+        Q2[:14, :14] += q(defl) * Dm.T @ Dm
     d1 = np.zeros(n)
     q1 = w["q1"]
     d1[1], d1[3], d1[5] = q(q1["heave_acc"]), q(q1["roll_acc"]), q(q1["pitch_acc"])
     if n == 20:
-        d2 += [0.0] * 6
+        Q2 = np.pad(Q2, ((0, 6), (0, 6)))
         d1[14:18] = q(q1["damper_rate"])
         d1[18:20] = q(q1["arb_rate"])
     r = w["r"]
     R = np.diag([q(r["damper"])] * 4 + [q(r["arb"])] * 2)
-    return np.diag(d1), np.diag(d2), R
+    # opposite front/rear ARB forces (warp) roll the body no more and load the actuators: (F_f - F_r)^2 penalty
+    R[4:6, 4:6] += q(r.get("arb_warp", (0.0, 1.0))) * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    return np.diag(d1), Q2, R
 
 
 def lqr_state_derivative(A, B, Q1, Q2, R):
@@ -198,20 +310,34 @@ def feedforward_maps(p: VehicleParams, A, B, Bm, roll_share_front: float = 0.5):
 
 
 def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | None = None) -> DesignArtifact:
-    """Synthesise the LQR (3.5) and the feedforward maps; return the artifact."""
+    """Synthesise the LQR (3.5) (frequency-shaped when ISO filters are on) and the feedforward maps."""
     started = time.perf_counter()
     w = _weights(weights)
+    if w["allocation"] not in ALLOCATIONS:
+        raise ValueError(f"unknown allocation {w['allocation']!r} (use one of {ALLOCATIONS})")
     A, B, Bm = design_model(params, w["model"])
     Q1, Q2, R = cost_matrices(params, w)
-    K, P, E, (Qt, Rt, Nt) = lqr_state_derivative(A, B, Q1, Q2, R)
+    filters = iso_filters(w) if w["model"] == "thesis" else []
+    if filters:
+        Aa, Ba, Bma, Qt, Rt, Nt = shaped_problem(A, B, Bm, Q1, Q2, R, filters)
+        K, P, E = (np.asarray(v) for v in control.lqr(Aa, Ba, Qt, Rt, Nt))
+    else:
+        Aa = A
+        K, P, E, (Qt, Rt, Nt) = lqr_state_derivative(A, B, Q1, Q2, R)
     if w["feedforward"]:
         X, U = feedforward_maps(params, A, B, Bm, w["roll_share_front"])
     else:
         X, U = np.zeros((A.shape[0], 2)), np.zeros((6, 2))
+    nf = Aa.shape[0] - A.shape[0]
+    X = np.vstack([X, np.zeros((nf, 2))])  # a steady a_x, a_y leaves the (DC-blocking) ISO filters at rest
     elapsed = time.perf_counter() - started
     info = {
         "weights": w,
         "design_model": w["model"],
+        "iso_filters": [k for k, _, _, _ in filters],
+        "n_filter_states": nf,
+        "allocation": w["allocation"],
+        "damper_boost": float(w["damper_boost"]),
         "synthesis_time_s": elapsed,
         "closed_loop_poles_design": [complex(e) for e in E],
         "max_real_pole_design": float(np.max(E.real)),
@@ -219,14 +345,33 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         "sample_time": sample_time,
         "version": DESIGN_VERSION,
     }
-    art = DesignArtifact("lqr-ca", {"K": K, "P": P, "X": X, "U": U, "A": A, "B": B, "Q1": Q1, "Q2": Q2, "R": R,
-                                    "Qt": Qt, "Rt": Rt, "Nt": Nt}, info)
+    if TUNING is not None and _is_default(w):
+        info["tuning"] = artifact_record(TUNING)
+    mats = {"K": K, "P": P, "X": X, "U": U, "A": A, "B": B, "Q1": Q1, "Q2": Q2, "R": R,
+            "Qt": Qt, "Rt": Rt, "Nt": Nt}
+    if filters:
+        Af = Aa[14:, 14:]
+        Bf = np.zeros((nf, 3))  # filter inputs: the three body accelerations
+        off = 0
+        for _, row, f, _ in filters:
+            Bf[off:off + f.nstates, row] = np.asarray(f.B)[:, 0]
+            off += f.nstates
+        d = control.ss(Af, Bf, np.eye(nf), np.zeros((nf, 3))).sample(sample_time, method="zoh")
+        acc_rows = [1, 3, 5]
+        mats.update({"Af_d": np.asarray(d.A), "Bf_d": np.asarray(d.B), "Ca": A[acc_rows], "Da": B[acc_rows],
+                     "Dma": Bm[acc_rows], "Aa": Aa, "Ba": Ba})
+    art = DesignArtifact("lqr-ca", mats, info)
     try:
         cl = linear_closed_loop(art, params)
         art.info["max_real_pole_with_actuators"] = float(np.max(np.linalg.eigvals(cl.A).real))
     except Exception:  # pragma: no cover - reporting only
         pass
     return art
+
+
+def design_with(params: VehicleParams, weights: dict, sample_time: float = 1e-3) -> DesignArtifact:
+    """:func:`design` with weight overrides (JSON form, as the tuner writes them): the tuning entry point."""
+    return design(params, sample_time, weights=weights)
 
 
 _IDX_STATES = [MEASUREMENTS.index(n) for n in MEASUREMENTS[:14]]
@@ -236,23 +381,43 @@ _IDX_AY = MEASUREMENTS.index("a_y")
 
 
 class LqrCaController:
-    """Run-time law of the LQR + CA1 + CA2 (Fig. 5.3), sampled at ``sample_time``.
+    """Run-time law of the LQR + control allocation (Fig. 5.3), sampled at ``sample_time``.
 
-    u = U w_m - K (x - X w_m); F_des = c^0 zdef' + u_d -> CA1 (damping coefficients), CA2 (ARB forces).
-    With the actuator-augmented design the actuator states are estimated from the commands sent (a copy of the
-    damper coefficient lag and the ARB lag with force and rate limits), the damper force deviation as
-    (c_hat - c^0) zdef'.
+    u = U w_m - K (xi - X w_m), xi = [x, x_f] (x_f: the ISO filter states of a frequency-shaped design);
+    F_des = c^0 zdef' + g u_d -> CA1 + CA2 (``"thesis"``) or the Hamiltonian allocation (``"qp"``).
+    The actuators are not measured: copies of the damper coefficient lag and of the ARB lag with its force and
+    rate limits, driven by the commands sent, estimate the delivered forces (for the actuator-augmented design's
+    states, the ISO filters' accelerations and the ``"qp"`` ARB correction).
     """
 
     def __init__(self, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3) -> None:
         self.sample_time = sample_time
         m = artifact.matrices
+        info = artifact.info
         self._K = np.asarray(m["K"], dtype=float)
         self._X = np.asarray(m["X"], dtype=float)
         self._U = np.asarray(m["U"], dtype=float)
         self._n = self._K.shape[1]
-        self._augmented = self._n == 20
+        self._nf = int(info.get("n_filter_states", 0))
+        self._augmented = info.get("design_model", "thesis") == "actuator"
+        self._allocation = info.get("allocation", "thesis")
+        self._boost = float(info.get("damper_boost", 1.0))
+        if self._nf:
+            ts = float(info.get("sample_time", sample_time))
+            if abs(ts - sample_time) > 1e-12:
+                raise ValueError(f"lqr-ca: ISO filters discretised at {ts} s, not {sample_time} s")
+            self._Afd, self._Bfd = np.asarray(m["Af_d"]), np.asarray(m["Bf_d"])
+            self._Ca, self._Da, self._Dma = np.asarray(m["Ca"]), np.asarray(m["Da"]), np.asarray(m["Dma"])
+        if self._allocation == "qp":
+            Rt = np.asarray(m["Rt"], dtype=float)
+            self._metric = BoxQp(Rt[:4, :4])
+            self._arb_correction = np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6])
+        if self._allocation == "qp-joint":
+            self._metric6 = BoxQp(np.asarray(m["Rt"], dtype=float))
         p = params
+        self._end_margin = float(info.get("weights", {}).get("end_stop_margin_m", 0.0))
+        self._gaps = (p.bump_gap_compression, p.bump_gap_rebound)
+        self._corner = np.asarray(corner_matrix(p))  # zdef = T [z, theta, phi] - z_t (4.2)
         self._c_min, self._c_max, self._c0 = p.damper_c_min, p.damper_c_max, p.c_nominal
         self._f_max = p.arb_force_max
         self._ad = 1.0 - math.exp(-sample_time / p.damper_tau)
@@ -261,7 +426,7 @@ class LqrCaController:
         self.reset()
 
     def reset(self) -> None:
-        """Actuator estimates back to the nominal state (c^0, zero ARB force)."""
+        """Actuator estimates back to the nominal state (c^0, zero ARB force), ISO filters at rest."""
         self._c_hat = np.full(4, self._c0)
         self._f_hat = np.zeros(2)
         self._x = np.zeros(self._n)
@@ -277,9 +442,32 @@ class LqrCaController:
             x[14:18] = (self._c_hat - self._c0) * v
             x[18:20] = self._f_hat
         u = self._U @ wm - self._K @ (x - self._X @ wm)
-        f_des = self._c0 * v + u[:4]
-        cmd = allocate(f_des.tolist(), [u[4], u[5]], v.tolist(), self._c_min, self._c_max, self._f_max,
-                       reallocate=True, c_nominal=self._c0)
+        if self._nf:
+            # body accelerations of the model with the forces the car delivers now -> ISO filter states
+            delivered = np.concatenate([(self._c_hat - self._c0) * v, self._f_hat])
+            acc = self._Ca @ x[:14] + self._Da @ delivered + self._Dma @ wm
+            x[14:] = self._Afd @ x[14:] + self._Bfd @ acc
+        ud = self._boost * u[:4] if self._boost != 1.0 else u[:4]
+        if self._allocation == "qp":
+            ud = ud - self._arb_correction @ (self._f_hat - u[4:6])
+            f_des = self._c0 * v + ud
+            c = qp_damping(f_des.tolist(), v.tolist(), self._metric, self._c_min, self._c_max, c_nominal=self._c0)
+            fm = self._f_max
+            cmd = c + [min(max(float(u[4]), -fm), fm), min(max(float(u[5]), -fm), fm)]
+        elif self._allocation == "qp-joint":
+            f_des = (self._c0 * v + ud).tolist()
+            fm = self._f_max
+            lo, hi = zip(*(damper_force_box(vp, self._c_min, self._c_max) for vp in v.tolist()))
+            f = self._metric6.solve(f_des + [float(u[4]), float(u[5])], list(lo) + [-fm, -fm], list(hi) + [fm, fm])
+            cmd = [qp_coefficient(f[p], float(v[p]), lo[p], hi[p], self._c_min, self._c_max, self._c0)
+                   for p in range(4)] + [f[4], f[5]]
+        else:
+            f_des = self._c0 * v + ud
+            cmd = allocate(f_des.tolist(), [u[4], u[5]], v.tolist(), self._c_min, self._c_max, self._f_max,
+                           reallocate=True, c_nominal=self._c0)
+        if self._end_margin > 0.0:
+            defl = (self._corner @ meas[[0, 2, 4]] - meas[6:10]).tolist()
+            cmd[:4] = end_stop_damping(cmd[:4], defl, v.tolist(), self._c_max, *self._gaps, self._end_margin)
         # actuator model copies (the vehicle's damper lag and ARB lag + limits)
         self._c_hat += self._ad * (np.asarray(cmd[:4]) - self._c_hat)
         for i in range(2):
@@ -292,32 +480,43 @@ class LqrCaController:
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:
     """Linear car (4.8) + first-order actuator lags + the continuous state feedback; CA ideal (dampers active).
 
-    States [x (14), F_d (4), F_a (2)]; inputs road_z (4), road_v (4), a_x, a_y; outputs the 14 car states,
-    the body accelerations (heave, roll, pitch) and the six commanded forces u.  ``params`` may differ from the
-    design parameters (robust-stability grid).
+    States [x (14), F_d (4), F_a (2), x_f (ISO filters, if any)]; inputs road_z (4), road_v (4), a_x, a_y;
+    outputs the 14 car states, the body accelerations (heave, roll, pitch) and the six commanded forces u.
+    ``params`` may differ from the design parameters (robust-stability grid); the ISO filters are driven by the
+    design model's accelerations with the actuator forces (as the run-time law does).
     """
     K = np.asarray(artifact.matrices["K"])
     X = np.asarray(artifact.matrices["X"])
     U = np.asarray(artifact.matrices["U"])
+    nf = int(artifact.info.get("n_filter_states", 0))
     A, B, Bm, Bw = _car(params)
     tau = np.array([params.damper_tau] * 4 + [params.arb_tau] * 2)
-    n = 20
+    n = 20 + nf
     Acl = np.zeros((n, n))
     Acl[:14, :14] = A
-    Acl[:14, 14:] = B
-    Acl[14:, 14:] = -np.diag(1.0 / tau)
+    Acl[:14, 14:20] = B
+    Acl[14:20, 14:20] = -np.diag(1.0 / tau)
     Lam = np.diag(1.0 / tau)
-    if K.shape[1] == 14:
-        Kx = np.hstack([K, np.zeros((6, 6))])  # the thesis gain ignores the actuator states
-        Xf = np.vstack([X, np.zeros((6, 2))])
-    else:
+    if K.shape[1] == 20 and not nf:  # actuator-augmented design
         Kx, Xf = K, X
-    # u = -Kx z + (U + Kx Xf) w_m ; F' = Lam (u - F)
-    Acl[14:, :] += -Lam @ Kx
+    else:  # the gain reads the car states (and the filter states), not the actuator states
+        Kx = np.hstack([K[:, :14], np.zeros((6, 6)), K[:, 14:]])
+        Xf = np.vstack([X[:14], np.zeros((6, 2)), X[14:]])
     Bcl = np.zeros((n, 10))
     Bcl[:14, :8] = Bw
     Bcl[:14, 8:] = Bm
-    Bcl[14:, 8:] = Lam @ (U + Kx @ Xf)
+    if nf:
+        m = artifact.matrices
+        # continuous filter (A_f, B_f) recovered from the design: the augmented A of the design model
+        Af, Bf = _continuous_filters(artifact)
+        Ad_, Bd_, Bmd_ = _car_design(artifact)
+        Acl[20:, 20:] = Af
+        Acl[20:, :14] = Bf @ Ad_[[1, 3, 5]]
+        Acl[20:, 14:20] = Bf @ Bd_[[1, 3, 5]]
+        Bcl[20:, 8:] = Bf @ Bmd_[[1, 3, 5]]
+    # u = -Kx z + (U + Kx Xf) w_m ; F' = Lam (u - F)
+    Acl[14:20, :] += -Lam @ Kx
+    Bcl[14:20, 8:] += Lam @ (U + Kx @ Xf)
     Ccl = np.vstack([np.eye(14, n), Acl[[1, 3, 5], :], -Kx])
     Dcl = np.zeros((Ccl.shape[0], 10))
     Dcl[14:17] = Bcl[[1, 3, 5]]
@@ -329,13 +528,37 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
                       outputs=STATE_NAMES + ["heave_acc", "roll_acc", "pitch_acc"]
                       + ["u_damp_fl", "u_damp_fr", "u_damp_rl", "u_damp_rr", "u_arb_front", "u_arb_rear"],
                       states=STATE_NAMES + ["F_damp_fl", "F_damp_fr", "F_damp_rl", "F_damp_rr",
-                                            "F_arb_front", "F_arb_rear"],
+                                            "F_arb_front", "F_arb_rear"] + [f"iso_{i}" for i in range(nf)],
                       name="lqr_closed_loop")
+
+
+def _car_design(artifact: DesignArtifact):
+    """(A, B, B_m) of the design model the artifact's filters were driven with (nominal car)."""
+    m = artifact.matrices
+    A, B = np.asarray(m["A"]), np.asarray(m["B"])
+    Bm = np.zeros((A.shape[0], 2))
+    Bm[[1, 3, 5]] = np.asarray(m["Dma"])
+    return A, B, Bm
+
+
+def _continuous_filters(artifact: DesignArtifact):
+    """Continuous (A_f, B_f) of the ISO filters (3 acceleration inputs), rebuilt from the weights."""
+    filters = iso_filters(_weights(artifact.info["weights"]))
+    nf = sum(f.nstates for _, _, f, _ in filters)
+    Af = np.zeros((nf, nf))
+    Bf = np.zeros((nf, 3))
+    off = 0
+    for _, row, f, _ in filters:
+        k = f.nstates
+        Af[off:off + k, off:off + k] = np.asarray(f.A)
+        Bf[off:off + k, row] = np.asarray(f.B)[:, 0]
+        off += k
+    return Af, Bf
 
 
 def ideal_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> np.ndarray:
     """A of the closed loop of the 14-state car with the feedback acting instantly (no actuator lags)."""
-    K = np.asarray(artifact.matrices["K"])[:, :14]
+    K = np.asarray(artifact.matrices["K"])[:, :14]  # (a frequency-shaped design: the car part of the gain)
     A, B, _, _ = _car(params)
     return A - B @ K
 
@@ -355,6 +578,6 @@ def summary(artifact: DesignArtifact) -> dict:
     }
 
 
-__all__ = ["DESIGN_VERSION", "DEFAULT_WEIGHTS", "design_inputs", "design", "design_model", "cost_matrices",
+__all__ = ["DESIGN_VERSION", "DEFAULT_WEIGHTS", "THESIS_WEIGHTS", "iso_filters", "shaped_problem", "design_inputs", "design", "design_model", "cost_matrices",
            "lqr_state_derivative", "feedforward_maps", "LqrCaController", "linear_closed_loop",
            "ideal_closed_loop", "summary"]

@@ -65,3 +65,44 @@ def control_effort_weight_low_frequency(bandwidth_rad_s: float, scale: float = 1
     manoeuvre).  |W_u(inf)| = 2 / scale as in (5.10).
     """
     return control.tf([1.0 / scale, low_frequency_factor * bandwidth_rad_s / scale], [0.5, bandwidth_rad_s])
+
+
+# ---------------------------------------------------------------------------------------------------------
+# ISO 2631-1 Annex A weightings as design filters (issue 11: ISO comfort as a design objective)
+# ---------------------------------------------------------------------------------------------------------
+#: ISO 2631-1:1997 Annex A parameters (Hz; Q dimensionless) of W_k (vertical) and W_e (rotational); the same
+#: table as the evaluation's ``cosim.metrics.ISO2631_PARAMETERS`` (tests/test_comfort.py checks they agree).
+#: Kept here because the designs may not import the evaluation layer.
+ISO2631_ANNEX_A = {
+    "Wk": {"f1": 0.4, "q1": 1.0 / math.sqrt(2.0), "f2": 100.0, "q2": 1.0 / math.sqrt(2.0), "f3": 12.5,
+           "f4": 12.5, "q4": 0.63, "f5": 2.37, "q5": 0.91, "f6": 3.35, "q6": 0.91},
+    "We": {"f1": 0.4, "q1": 1.0 / math.sqrt(2.0), "f2": 100.0, "q2": 1.0 / math.sqrt(2.0), "f3": 1.0,
+           "f4": 1.0, "q4": 0.63},
+}
+
+
+def iso2631_design_filter(name: str, band_limit: bool = False) -> control.StateSpace:
+    """ISO 2631-1 weighting W_k or W_e (Annex A) as a state-space design filter.
+
+    The factors are the evaluation's: high-pass H_h (0.4 Hz), a-v transition H_t, upward step H_s (W_k only)
+    and, with ``band_limit``, the 100 Hz low-pass H_l.  Without it (the default for design) the filter is the
+    exact weighting below ~30 Hz, the band the actuators reach, with two states fewer: W_k 6 states, W_e 4.
+
+    Returns
+    -------
+    control.StateSpace
+        SISO, input the acceleration, output the weighted acceleration (strictly proper without H_l).
+    """
+    p = ISO2631_ANNEX_A[name]
+    w = {k: 2.0 * math.pi * v for k, v in p.items() if k.startswith("f")}
+    s = control.tf("s")
+    h = s ** 2 / (s ** 2 + w["f1"] / p["q1"] * s + w["f1"] ** 2)
+    h = h * (1 + s / w["f3"]) / (1 + s / (p["q4"] * w["f4"]) + (s / w["f4"]) ** 2)
+    if "f5" in w:
+        h = h * (1 + s / (p["q5"] * w["f5"]) + (s / w["f5"]) ** 2) / (1 + s / (p["q6"] * w["f6"])
+                                                                     + (s / w["f6"]) ** 2) * (w["f5"] / w["f6"]) ** 2
+    if band_limit:
+        h = h * w["f2"] ** 2 / (s ** 2 + w["f2"] / p["q2"] * s + w["f2"] ** 2)
+    sys = control.ss(h)
+    # balanced realisation: the polynomial form of 6th order is poorly scaled
+    return control.balred(sys, sys.nstates, method="truncate") if sys.nstates else sys

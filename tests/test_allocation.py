@@ -101,3 +101,72 @@ def test_active_request_is_moved_to_the_arb():
     out = allocate(fd, [0.0, 0.0], v, C_MIN, C_MAX, F_MAX)
     assert out[0] == C_MIN  # CA1 delivers as little of the wrong-signed force as it can
     assert out[4] < -100.0  # CA2: negative front ARB force pushes left up, pulls right down
+
+
+# --- the semi-active allocation in a design metric ("qp", issue 11) ------------------------------------------
+import numpy as np  # noqa: E402
+from scipy.optimize import minimize  # noqa: E402
+
+from controllers.allocation import BoxQp, damper_force_box, qp_damping  # noqa: E402
+
+
+def _spd(seed: int, n: int, diagonal: bool = False) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    a = rng.normal(size=(n, n))
+    m = a @ a.T + 10 ** rng.uniform(-4, 0) * np.eye(n)
+    return np.diag(np.diag(m)) if diagonal else m
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.integers(0, 10 ** 6), st.sampled_from([4, 6]), st.booleans(),
+       st.lists(st.floats(-3, 3), min_size=6, max_size=6), st.lists(st.floats(-1, 1), min_size=6, max_size=6),
+       st.lists(st.floats(0, 2), min_size=6, max_size=6))
+def test_box_qp_is_the_optimum_inside_the_box(seed, n, diagonal, t, lo, width):
+    M = _spd(seed, n, diagonal)
+    t, lo = np.array(t[:n]), np.array(lo[:n])
+    hi = lo + np.array(width[:n])
+    x = np.array(BoxQp(M).solve(t, lo, hi))
+    assert np.all(x >= lo) and np.all(x <= hi)
+    ref = minimize(lambda z: (z - t) @ M @ (z - t), np.clip(t, lo, hi), jac=lambda z: 2 * M @ (z - t),
+                   bounds=list(zip(lo, hi)), method="L-BFGS-B", options={"ftol": 1e-15, "gtol": 1e-12})
+    f, fr = (x - t) @ M @ (x - t), (ref.x - t) @ M @ (ref.x - t)
+    assert f <= fr + 1e-9 * (1 + fr)
+    if diagonal:  # a diagonal metric: the clipped target is the optimum (CA1)
+        np.testing.assert_allclose(x, np.clip(t, lo, hi), atol=1e-12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.integers(0, 10 ** 6), st.lists(force, min_size=4, max_size=4), st.lists(velocity, min_size=4, max_size=4))
+def test_qp_commands_respect_the_semi_active_constraint(seed, f, v):
+    """Every command is a coefficient in [c_min, c_max]; its force c v lies in the semi-active set (5.1)."""
+    c = qp_damping(f, v, _spd(seed, 4) * 1e-6, C_MIN, C_MAX)
+    for cp, vp in zip(c, v):
+        assert C_MIN <= cp <= C_MAX
+        lo, hi = damper_force_box(vp, C_MIN, C_MAX)
+        assert lo - 1e-9 <= cp * vp <= hi + 1e-9
+        assert cp * vp * vp >= 0.0  # dissipative: F v >= 0
+
+
+@given(st.lists(force, min_size=4, max_size=4), st.lists(velocity, min_size=4, max_size=4))
+def test_qp_with_a_diagonal_metric_is_ca1(f, v):
+    """Up to CA1's regularisation error near zdef' = 0 (the bound of the CA1 test above)."""
+    c = qp_damping(f, v, np.diag([1.0, 2.0, 3.0, 4.0]), C_MIN, C_MAX)
+    c0 = 0.5 * (C_MIN + C_MAX)
+    for cp, fp, vp in zip(c, f, v):
+        ca1 = ca1_damping(fp, vp, C_MIN, C_MAX)
+        bound = DEFAULT_EPS / (vp * vp + DEFAULT_EPS) * (abs(c0) + abs(fp / vp) if vp else C_MAX)
+        assert abs(cp - ca1) <= bound + 1e-9 * C_MAX
+
+
+def test_qp_uses_the_other_dampers_for_what_one_cannot_deliver():
+    """With a metric that couples the corners (body accelerations), an undeliverable request at one corner is
+    made up by the others; CA1 (identity metric) leaves them alone."""
+    # heave-only metric: all four forces act on one body acceleration, plus a small diagonal
+    M = np.ones((4, 4)) + 1e-3 * np.eye(4)
+    v = [0.3, 0.3, 0.3, 0.3]
+    f = [-500.0, 825.0, 825.0, 825.0]  # corner fl asks for an active force
+    c = qp_damping(f, v, M, C_MIN, C_MAX)
+    c1 = [ca1_damping(fp, vp, C_MIN, C_MAX) for fp, vp in zip(f, v)]
+    assert c[0] == C_MIN == c1[0]
+    assert sum(cp * vp for cp, vp in zip(c, v)) < sum(cp * vp for cp, vp in zip(c1, v))  # closer to sum f
+    assert all(cp < c1p for cp, c1p in zip(c[1:], c1[1:]))

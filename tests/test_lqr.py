@@ -23,35 +23,62 @@ def params():
     return load_params()
 
 
-@pytest.fixture(scope="module")
-def artifact(params):
-    return lqr.design(params)
+@pytest.fixture(scope="module", params=["tuned", "thesis"])
+def artifact(request, params):
+    """The shipped default design (tuned, frequency-shaped, "qp" allocation) and the thesis-structure one."""
+    return lqr.design(params) if request.param == "tuned" else lqr.design(params, weights=lqr.THESIS_WEIGHTS)
+
+
+def _design_model(artifact):
+    """(A, B) of the design problem: the car, or the car augmented with the ISO filters."""
+    m = artifact.matrices
+    return (m["Aa"], m["Ba"]) if "Aa" in m else (m["A"], m["B"])
 
 
 def test_gain_solves_riccati_with_cross_term(params, artifact):
     m = artifact.matrices
-    A, B, P, K = m["A"], m["B"], m["P"], m["K"]
+    A, B = _design_model(artifact)
+    P, K = m["P"], m["K"]
     Qt, Rt, Nt = m["Qt"], m["Rt"], m["Nt"]
     # (3.3) with the cross term of (3.5): A'P + PA - (PB + N) R^-1 (B'P + N') + Q = 0, K = R^-1 (B'P + N')
     res = A.T @ P + P @ A - (P @ B + Nt) @ np.linalg.solve(Rt, B.T @ P + Nt.T) + Qt
     assert np.linalg.norm(res) <= 1e-8 * max(1.0, np.linalg.norm(Qt))
     np.testing.assert_allclose(K, np.linalg.solve(Rt, B.T @ P + Nt.T), rtol=1e-8, atol=1e-8 * np.abs(K).max())
-    # the substitution of x' = Ax + Bu into (3.5)
+    # the substitution of x' = Ax + Bu into (3.5), on the car part (the ISO filters add their own terms)
+    A, B = m["A"], m["B"]
     Q1, Q2, R = m["Q1"], m["Q2"], m["R"]
-    np.testing.assert_allclose(Qt, A.T @ Q1 @ A + Q2, rtol=1e-12)
+    n = A.shape[0]
+    if "Aa" not in m:
+        np.testing.assert_allclose(Qt, A.T @ Q1 @ A + Q2, rtol=1e-12)
+        np.testing.assert_allclose(Nt, A.T @ Q1 @ B, rtol=1e-12)
+    else:  # the filter terms only touch the filter rows/columns (strictly proper filters: no u feedthrough)
+        np.testing.assert_allclose(Qt[:n, :n], A.T @ Q1 @ A + Q2, rtol=1e-12, atol=1e-12 * np.abs(Qt).max())
+        np.testing.assert_allclose(Nt[:n], A.T @ Q1 @ B, rtol=1e-12, atol=1e-12 * np.abs(Nt).max())
     np.testing.assert_allclose(Rt, B.T @ Q1 @ B + R, rtol=1e-12)
-    np.testing.assert_allclose(Nt, A.T @ Q1 @ B, rtol=1e-12)
 
 
 def test_design_closed_loop_stable(artifact):
-    A, B, K = (artifact.matrices[k] for k in ("A", "B", "K"))
+    A, B = _design_model(artifact)
+    K = artifact.matrices["K"]
     assert np.max(np.linalg.eigvals(A - B @ K).real) < 0
     assert artifact.info["max_real_pole_design"] < 0
     assert artifact.info["max_real_pole_with_actuators"] < 0
 
 
+def test_tuned_design_is_frequency_shaped_with_the_qp_allocation(params):
+    """The shipped default is the tuned one (controllers/tuned/lqr-ca.json): ISO filters as states, the "qp"
+    allocation, and the tuning record (budget, objective history, chosen weights, time) in its info."""
+    art = lqr.design(params)
+    assert art.info["allocation"] == "qp" and art.info["n_filter_states"] == 14  # W_k 6 + W_e 4 + W_e 4
+    rec = art.info["tuning"]
+    assert rec["evaluations"] >= rec["budget"] and rec["chosen"]["weights"]["allocation"] == "qp"
+    assert len(rec["objective_history"]) == rec["generations"] and rec["wall_time_s"] > 0
+
+
 def test_feedforward_equilibrium_has_zero_roll(params, artifact):
-    A, B, X, U = (artifact.matrices[k] for k in ("A", "B", "X", "U"))
+    A, B = artifact.matrices["A"], artifact.matrices["B"]
+    X, U = artifact.matrices["X"][:14], artifact.matrices["U"]
+    assert np.all(artifact.matrices["X"][14:] == 0.0)  # the DC-blocking ISO filters rest in a steady a_y
     _, _, Bm = lqr.design_model(params, artifact.info["design_model"])
     for j in range(2):
         np.testing.assert_allclose(A @ X[:, j] + B @ U[:, j] + Bm[:, j], 0.0, atol=1e-9)

@@ -239,44 +239,267 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     return [], body
 
 
+BOX_QP = r"""/* controllers.allocation.BoxQp.solve: min (x - t)' M (x - t) s.t. lo <= x <= hi (n <= 6), the primal
+ * active-set method started from the clipped target, with the inverses of M's principal submatrices (by bit mask,
+ * each k x k in the top left of a QP_N x QP_N block) precomputed; same operation order as the Python. */
+static void box_qp(const double M[QP_N][QP_N], const double INV[1 << QP_N][QP_N][QP_N], const double t[QP_N],
+                   const double lo[QP_N], const double hi[QP_N], double x[QP_N]) {
+    int fixed_point[QP_N], work[QP_N], free_idx[QP_N], i, j, k, l, it, nfree;
+    double d[QP_N], r[QP_N], tmax = 0.0, tol;
+    for (i = 0; i < QP_N; i++) {
+        const double at = t[i] < 0.0 ? -t[i] : t[i];
+        x[i] = clip(t[i], lo[i], hi[i]);
+        fixed_point[i] = hi[i] - lo[i] <= 0.0;
+        work[i] = fixed_point[i] || x[i] != t[i];
+        if (i == 0 || at > tmax) tmax = at;
+    }
+    tol = 1e-12 * (1.0 + tmax);
+    for (it = 0; it < 32; it++) {
+        double dmax = 0.0;
+        int mask = 0;
+        nfree = 0;
+        for (i = 0; i < QP_N; i++)
+            if (!work[i]) {
+                free_idx[nfree++] = i;
+                mask |= 1 << i;
+            }
+        for (k = 0; k < nfree; k++) {
+            const int fi = free_idx[k];
+            double sr = 0.0;
+            for (j = 0; j < QP_N; j++)
+                if (work[j]) sr += M[fi][j] * (x[j] - t[j]);
+            r[k] = sr;
+        }
+        for (k = 0; k < nfree; k++) {
+            const int fi = free_idx[k];
+            double sd = 0.0, ad;
+            for (l = 0; l < nfree; l++) sd += INV[mask][k][l] * r[l];
+            d[k] = t[fi] - sd - x[fi];
+            ad = d[k] < 0.0 ? -d[k] : d[k];
+            if (k == 0 || ad > dmax) dmax = ad;
+        }
+        if (nfree == 0 || dmax <= tol) {
+            double worst = -tol;
+            int which = -1;
+            for (i = 0; i < QP_N; i++) {
+                if (work[i] && !fixed_point[i]) {
+                    double g = 0.0, lam;
+                    for (j = 0; j < QP_N; j++) g += M[i][j] * (x[j] - t[j]);
+                    lam = x[i] <= lo[i] ? g : -g;
+                    if (lam < worst) {
+                        worst = lam;
+                        which = i;
+                    }
+                }
+            }
+            if (which < 0) return;
+            work[which] = 0;
+            continue;
+        }
+        {
+            double alpha = 1.0;
+            int block = -1, block_k = -1;
+            for (k = 0; k < nfree; k++) {
+                const int fi = free_idx[k];
+                double a;
+                if (d[k] < 0.0) a = (lo[fi] - x[fi]) / d[k];
+                else if (d[k] > 0.0) a = (hi[fi] - x[fi]) / d[k];
+                else continue;
+                if (a < alpha) {
+                    alpha = a;
+                    block = fi;
+                    block_k = k;
+                }
+            }
+            for (k = 0; k < nfree; k++) {
+                const int fi = free_idx[k];
+                x[fi] = clip(x[fi] + alpha * d[k], lo[fi], hi[fi]);
+            }
+            if (block >= 0) {
+                x[block] = d[block_k] < 0.0 ? lo[block] : hi[block];
+                work[block] = 1;
+            }
+        }
+    }
+}
+
+/* controllers.allocation.qp_coefficient: a force inside [lo, hi] at zdef' as a coefficient; a bound exactly. */
+static double qp_coefficient(double force, double v, double lo, double hi, const LawLimits *lim) {
+    double c;
+    if (lo < hi) {
+        if (force == lo) return v > 0.0 ? lim->c_min : lim->c_max;
+        if (force == hi) return v > 0.0 ? lim->c_max : lim->c_min;
+    }
+    c = (force * v + CA1_EPS * lim->c_nominal) / (v * v + CA1_EPS);
+    return clip(c, lim->c_min, lim->c_max);
+}
+
+/* controllers.allocation.qp_damping: the four damper forces closest to the request in the metric, then c. */
+static void qp_damping(const double f_des[4], const double v[4], const LawLimits *lim, double c[4]) {
+    double lo[4], hi[4], f[4];
+    int p;
+    for (p = 0; p < 4; p++) {
+        const double a = lim->c_min * v[p], b = lim->c_max * v[p];
+        lo[p] = a <= b ? a : b;
+        hi[p] = a <= b ? b : a;
+    }
+    box_qp(QP_M, QP_INV, f_des, lo, hi, f);
+    for (p = 0; p < 4; p++) c[p] = qp_coefficient(f[p], v[p], lo[p], hi[p], lim);
+}
+"""
+
+
+def _qp_constants(qp) -> str:
+    """QP_N, the metric and the principal inverses of a controllers.allocation.BoxQp, as C arrays."""
+    n = qp.n
+    inv = np.zeros((1 << n, n, n))
+    for mask in range(1, 1 << n):
+        block = np.asarray(qp.inverses[mask])
+        inv[mask, :block.shape[0], :block.shape[1]] = block
+    return (f"#define QP_N {n} /* variables of the allocation QP (the four dampers) */\n"
+            + c_array("QP_M", qp.M, "metric of the allocation QP (the design's R~ or body-acceleration metric)")
+            + c_array("QP_INV", inv, "inverses of the metric's principal submatrices by bit mask (top left k x k)"))
+
+
 def _lqr(artifact, params: VehicleParams) -> tuple[list[str], str]:
     from controllers.lqr import LqrCaController
 
     law = LqrCaController(artifact, params)
     if law._augmented:
         raise NotImplementedError("lqr-ca: the actuator-augmented design (20 states) has no native generator")
-    consts = (c_array("K", law._K, "state feedback gain K, u = U w_m - K (x - X w_m) (lqr.design, (3.5))")
-              + c_array("X", law._X, "feedforward equilibrium states per [a_x, a_y]")
-              + c_array("U", law._U, "feedforward equilibrium inputs per [a_x, a_y]"))
+    if law._allocation not in ("thesis", "qp"):
+        raise NotImplementedError(f"lqr-ca: no native generator for the allocation {law._allocation!r}")
+    n, nf = law._n, law._nf
+    qp = law._allocation == "qp"
+    consts = (f"#define NX {n} /* controller state: 14 car states + {nf} ISO filter states */\n"
+              f"#define NF {max(nf, 1)} /* ISO filter states (array size; {nf} used) */\n"
+              f"#define HAVE_FILTERS {1 if nf else 0}\n#define QP_ALLOCATION {1 if qp else 0}\n"
+              + c_array("K", law._K, "state feedback gain K, u = U w_m - K (xi - X w_m) (lqr.design, (3.5))")
+              + c_array("X", law._X, "feedforward equilibrium states per [a_x, a_y] (filter states 0)")
+              + c_array("U", law._U, "feedforward equilibrium inputs per [a_x, a_y]")
+              + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
+              + c_scalar("AD", law._ad, "1 - exp(-T / tau_damper): the damper coefficient lag over one sample")
+              + c_scalar("AA", law._aa, "1 - exp(-T / tau_arb): the ARB force lag over one sample")
+              + c_scalar("RATE_STEP", law._rate_step, "ARB force rate limit times the sample time [N]"))
+    if nf:
+        consts += (c_array("AFD", law._Afd, "ISO filters, ZOH: x_f+ = Afd x_f + Bfd a (W_k heave, W_e roll/pitch)")
+                   + c_array("BFD", law._Bfd, "Bfd (inputs: heave, roll, pitch acceleration)")
+                   + c_array("CA", law._Ca, "body accelerations of the design model: a = Ca x + Da F + Dma w_m")
+                   + c_array("DA", law._Da, "Da (the six actuator force deviations)")
+                   + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
+    if qp:
+        consts += (_qp_constants(law._metric)
+                   + c_array("ARB_CORR", law._arb_correction, "R~_dd^-1 R~_da: dampers make up the ARB force gap"))
+    guard = law._end_margin > 0.0
+    if guard:
+        consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
+                   + c_scalar("END_MARGIN", law._end_margin, "travel guard: distance to the stop [m]")
+                   + c_scalar("GAP_COMPRESSION", law._gaps[0], "free compression travel [m]")
+                   + c_scalar("GAP_REBOUND", law._gaps[1], "free rebound travel [m]"))
+    fields = [f"double xf[{max(nf, 1)}]; /* ISO filter states (NF) */",
+              "double c_hat[4]; /* damper coefficient estimates */",
+              "double f_hat[2]; /* ARB force estimates */"]
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
-    (void)lim;
-    s->unused = 0;
+    int i;
+    for (i = 0; i < NF; i++) s->xf[i] = 0.0;
+    for (i = 0; i < 4; i++) s->c_hat[i] = lim->c_nominal;
+    s->f_hat[0] = s->f_hat[1] = 0.0;
 }
 
-/* Stage 1: u = U w_m - K (x - X w_m), x = the 14 measured states, w_m = [a_x, a_y]. */
-static void state_feedback(const double *y, double u[6]) {
-    double e[14], kx[6], uw[6], xw[14];
+/* Stage 1: u = U w_m - K (xi - X w_m), xi = [the 14 measured states, the ISO filter states]. */
+static void state_feedback(const LawState *s, const double *y, double u[6]) {
+    double xi[NX], e[NX], kx[6], uw[6], xw[NX];
     const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
     int i;
-    mat_vec(14, 2, &X[0][0], wm, xw);
-    for (i = 0; i < 14; i++) e[i] = y[i] - xw[i];
-    mat_vec(6, 14, &K[0][0], e, kx);
+    for (i = 0; i < 14; i++) xi[i] = y[i];
+    for (i = 14; i < NX; i++) xi[i] = s->xf[i - 14];
+    mat_vec(NX, 2, &X[0][0], wm, xw);
+    for (i = 0; i < NX; i++) e[i] = xi[i] - xw[i];
+    mat_vec(6, NX, &K[0][0], e, kx);
     mat_vec(6, 2, &U[0][0], wm, uw);
     for (i = 0; i < 6; i++) u[i] = uw[i] - kx[i];
 }
-
-/* controllers.lqr.LqrCaController: LQR forces, F_des = c^0 zdef' + u_d, then CA1 + CA2 (Fig. 5.3). */
-void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
-    double f[6], damper[4];
-    const double *v = y + Y_DEFL_RATE_FL;
-    int p;
-    (void)s;
-    state_feedback(y, f);
-    for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + f[p];
-    allocate(damper, f + 4, v, 1, lim, u);
+"""
+    if nf:
+        body += r"""
+/* Stage 2: ISO filter states from the model's body accelerations with the delivered actuator forces. */
+static void iso_filters(LawState *s, const double *y, const LawLimits *lim) {
+    double delivered[6], a1[3], a2[3], a3[3], acc[3], f1[NF], f2[NF];
+    const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
+    int i;
+    for (i = 0; i < 4; i++) delivered[i] = (s->c_hat[i] - lim->c_nominal) * y[Y_DEFL_RATE_FL + i];
+    delivered[4] = s->f_hat[0];
+    delivered[5] = s->f_hat[1];
+    mat_vec(3, 14, &CA[0][0], y, a1);
+    mat_vec(3, 6, &DA[0][0], delivered, a2);
+    mat_vec(3, 2, &DMA[0][0], wm, a3);
+    for (i = 0; i < 3; i++) acc[i] = a1[i] + a2[i] + a3[i];
+    mat_vec(NF, NF, &AFD[0][0], s->xf, f1);
+    mat_vec(NF, 3, &BFD[0][0], acc, f2);
+    for (i = 0; i < NF; i++) s->xf[i] = f1[i] + f2[i];
 }
 """
-    return [], HELPERS + MAT_VEC + "\n" + ALLOCATION + "\n" + consts + "\n" + body
+    body += r"""
+/* Stage 4: the copies of the damper coefficient lag and of the ARB lag with its force and rate limits. */
+static void actuator_models(LawState *s, const double *u, const LawLimits *lim) {
+    int i;
+    for (i = 0; i < 4; i++) s->c_hat[i] += AD * (u[i] - s->c_hat[i]);
+    for (i = 0; i < 2; i++) {
+        const double target = clip(u[4 + i], -lim->f_max, lim->f_max);
+        const double d = AA * (target - s->f_hat[i]);
+        s->f_hat[i] += clip(d, -RATE_STEP, RATE_STEP);
+    }
+}
+
+/* controllers.lqr.LqrCaController: LQR forces, F_des = c^0 zdef' + g u_d, then the allocation (Fig. 5.3). */
+void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
+    double f[6], ud[4], damper[4];
+    const double *v = y + Y_DEFL_RATE_FL;
+    int p;
+    state_feedback(s, y, f);
+"""
+    if nf:
+        body += "    iso_filters(s, y, lim);\n"
+    body += "    for (p = 0; p < 4; p++) ud[p] = " + ("BOOST * f[p]" if law._boost != 1.0 else "f[p]") + ";\n"
+    if qp:
+        body += r"""    {   /* Stage 3 ("qp"): the dampers make up the ARB force not yet delivered, forces closest in R~ */
+        double gap[2], corr[4];
+        gap[0] = s->f_hat[0] - f[4];
+        gap[1] = s->f_hat[1] - f[5];
+        mat_vec(4, 2, &ARB_CORR[0][0], gap, corr);
+        for (p = 0; p < 4; p++) ud[p] = ud[p] - corr[p];
+        for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
+        qp_damping(damper, v, lim, u);
+        u[4] = clip(f[4], -lim->f_max, lim->f_max);
+        u[5] = clip(f[5], -lim->f_max, lim->f_max);
+    }
+"""
+    else:
+        body += r"""    /* Stage 3 (thesis): CA1 + CA2 */
+    for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
+    allocate(damper, f + 4, v, 1, lim, u);
+"""
+    if guard:
+        body += r"""    {   /* travel guard (controllers.allocation.end_stop_damping): c_max towards a stop within the margin */
+        double zthph[3], tz[4];
+        zthph[0] = y[Y_HEAVE];
+        zthph[1] = y[Y_ROLL];
+        zthph[2] = y[Y_PITCH];
+        mat_vec(4, 3, &CORNER[0][0], zthph, tz);
+        for (p = 0; p < 4; p++) {
+            const double defl = tz[p] - y[Y_WHEEL_Z_FL + p];
+            if ((v[p] < 0.0 && defl < END_MARGIN - GAP_COMPRESSION) || (v[p] > 0.0 && defl > GAP_REBOUND - END_MARGIN))
+                u[p] = lim->c_max;
+        }
+    }
+"""
+    body += "    actuator_models(s, u, lim);\n}\n"
+    src = HELPERS + MAT_VEC + "\n"
+    if qp:
+        src += ALLOCATION.splitlines()[0] + "\n\n" + consts + "\n" + BOX_QP + "\n"
+    else:
+        src += ALLOCATION + "\n" + consts + "\n"
+    return fields, src + body
 
 
 def _hinf(artifact, params: VehicleParams) -> tuple[list[str], str]:
@@ -287,13 +510,20 @@ def _hinf(artifact, params: VehicleParams) -> tuple[list[str], str]:
     if ny != len(MEASUREMENTS) or law._C.shape[0] != 6:
         raise ValueError(f"hinf-ca: unexpected controller shape {law._B.shape}, {law._C.shape}")
     aw = law._anti_windup
+    qp = law._allocation == "qp"
+    if qp and not aw:
+        raise NotImplementedError("hinf-ca: the 'qp' allocation needs the anti-windup actuator model in C")
     naw = law._Aaw.shape[0] if aw else 0
     consts = (f"#define NK {n} /* controller order */\n"
               + c_array("AK", law._A, "discrete H-inf controller (Tustin), x+ = Ak x + Bk y")
               + c_array("BK", law._B, "Bk")
               + c_array("CK", law._C, "forces = Ck x + Dk y (4 damper deviations from c^0 zdef', 2 ARB)")
               + c_array("DK", law._D, "Dk")
-              + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n")
+              + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n"
+              + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else ""))
+    if qp:
+        consts += (_qp_constants(law._qp)
+                   + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
     fields = [f"double x[{n}]; /* controller state (NK) */"]
     if aw:
         consts += (f"#define NAW {naw} /* anti-windup model order */\n"
@@ -362,14 +592,31 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         body += "    anti_windup_measurements(s, y, yc);\n"
     else:
         body += "    for (p = 0; p < 20; p++) yc[p] = y[p];\n"
-    body += r"""    controller_update(s, yc, forces);
-    /* Stage 3: total damper force = c^0 zdef' + deviation (5.4), allocation */
-    for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + forces[p];
+    gf = "BOOST * forces[p]" if law._boost != 1.0 else "forces[p]"
+    body += "    controller_update(s, yc, forces);\n"
+    if qp:
+        body += r"""    {   /* Stage 3 ("qp"): dampers closest in the body-acceleration metric, making up the ARB force gap */
+        double gap[2], corr[4];
+        gap[0] = s->f_act[0] - forces[4];
+        gap[1] = s->f_act[1] - forces[5];
+        mat_vec(4, 2, &ARB_CORR[0][0], gap, corr);
+        for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + """ + gf + r""" - corr[p];
+        qp_damping(damper, v, lim, u);
+        u[4] = clip(forces[4], -lim->f_max, lim->f_max);
+        u[5] = clip(forces[5], -lim->f_max, lim->f_max);
+    }
+"""
+    else:
+        body += r"""    /* Stage 3: total damper force = c^0 zdef' + deviation (5.4), allocation */
+    for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + """ + gf + r""";
     allocate(damper, forces + 4, v, REALLOCATE, lim, u);
 """
     if aw:
         body += "    advance_actuators(s, forces + 4, u + 4, lim);\n"
     body += "}\n"
+    if qp:
+        return fields, (HELPERS + MAT_VEC + "\n" + ALLOCATION.splitlines()[0] + "\n\n" + consts + "\n" + BOX_QP
+                        + "\n" + body)
     return fields, HELPERS + MAT_VEC + "\n" + ALLOCATION + "\n" + consts + "\n" + body
 
 
@@ -449,8 +696,15 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     mat_vec(NROW, NCOL, &phi[0][0], xy, out);
     for (i = 0; i < NK; i++) s->x[i] = out[i];
     /* Stage 3: unscale; the semi-active constraint is in the model, no control allocation */
-    for (i = 0; i < 4; i++) u[i] = clip(lim->c_nominal + out[NK + i] * U_SCALE[i], lim->c_min, lim->c_max);
-    for (i = 4; i < 6; i++) u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
+""" + ("""    for (i = 0; i < 4; i++) {   /* beyond the box the deviation force saturates: c = c^0 + c_u rho_max / |v| */
+        const double vi = y[Y_DEFL_RATE_FL + i];
+        const double av = vi < 0.0 ? -vi : vi;
+        double cu = out[NK + i] * U_SCALE[i];
+        if (av > RHO_MAX) cu = cu * RHO_MAX / av;
+        u[i] = clip(lim->c_nominal + cu, lim->c_min, lim->c_max);
+    }
+""" if law._force_box else """    for (i = 0; i < 4; i++) u[i] = clip(lim->c_nominal + out[NK + i] * U_SCALE[i], lim->c_min, lim->c_max);
+""") + r"""    for (i = 4; i < 6; i++) u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
 }
 """
     return [f"double x[{k}]; /* controller state (NK), common coordinates of the vertex controllers */"], \

@@ -1,0 +1,80 @@
+"""The issue-11 comfort tuning problems: per designed controller, its base weight set and the scalars CMA-ES tunes.
+
+A problem is data (:class:`controllers.tuning.TuningProblem`); ``benchmarks/tune_comfort.py`` runs it and writes
+the chosen weight set to ``controllers/tuned/<controller>.json``, which the design module reads as its default
+weight set (one set for every scenario).  The training scenarios are the ten built-ins (the thesis cases and the
+ISO 8608 roads with their fixed seeds); validation cases live in :mod:`controllers.validation`.
+"""
+from __future__ import annotations
+
+import copy
+import math
+
+from .tuning import TunedParameter
+
+DEG = math.pi / 180.0
+L3 = math.log10(3.0)
+
+
+def lqr_problem_parts() -> tuple[dict, list[TunedParameter]]:
+    """LQR + CA: frequency-shaped LQR (ISO filters) with the ``"qp"`` allocation; 12 log-scaled scalars."""
+    from . import lqr
+
+    base = copy.deepcopy(lqr.THESIS_WEIGHTS)
+    base["allocation"] = "qp"
+    base["iso"] = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
+    base["q1"] = dict(base["q1"], pitch_acc=(3.0, 1.0))
+    base["q2"] = dict(base["q2"], deflection=(3.0, 0.05))
+    base["r"] = {"damper": (1.0, 1000.0), "arb": (1.0, 3095.0), "arb_warp": (3.0, 3095.0)}
+    params = [
+        TunedParameter("iso W_k heave", ("iso", "heave_wk", 0), -1.0, 1.7, L3),
+        TunedParameter("iso W_e roll", ("iso", "roll_we", 0), -1.0, 1.7, L3),
+        TunedParameter("iso W_e pitch", ("iso", "pitch_we", 0), -0.5, 2.0, 1.0),
+        TunedParameter("Q2 roll", ("q2", "roll", 0), -1.0, 1.5, 0.0),
+        TunedParameter("Q2 roll rate", ("q2", "roll_rate", 0), -0.5, 1.5, L3),
+        TunedParameter("Q2 heave rate", ("q2", "heave_rate", 0), -1.0, 1.5, 0.0),
+        TunedParameter("Q2 pitch rate", ("q2", "pitch_rate", 0), -1.5, 1.0, math.log10(0.3)),
+        TunedParameter("Q2 deflection", ("q2", "deflection", 0), -0.5, 1.3, L3),
+        TunedParameter("R damper", ("r", "damper", 0), -1.0, 1.0, 0.0),
+        TunedParameter("R ARB", ("r", "arb", 0), -0.7, 1.3, 0.0),
+        TunedParameter("R ARB warp", ("r", "arb_warp", 0), -1.0, 1.7, L3),
+        TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
+    ]
+    return base, params
+
+
+def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
+    """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 11 scalars."""
+    from . import hinf
+
+    w = hinf.WEIGHTS.as_dict()
+    w.update(heave_weighting="iso", roll_acc_weighting="iso", pitch_acc_scale=1.0, allocation="qp")
+    lg = math.log10
+    params = [
+        TunedParameter("W_k heave size", ("heave_acc_scale",), -2.0, 0.5, lg(w["heave_acc_scale"])),
+        TunedParameter("W_e roll acc size", ("roll_acc", "scale"), -1.5, 1.0, 0.0),
+        TunedParameter("W_e pitch acc size", ("pitch_acc_scale",), -1.5, 1.0, 0.0),
+        TunedParameter("roll size", ("roll", "scale"), -3.0, -1.0, lg(w["roll"]["scale"])),
+        TunedParameter("roll rate size", ("roll_rate", "scale"), -2.0, 0.0, lg(w["roll_rate"]["scale"])),
+        TunedParameter("deflection size", ("deflection_scale",), -2.3, -0.5, lg(w["deflection_scale"])),
+        TunedParameter("W_u damper size", ("damper_force_scale",), 1.5, 3.5, lg(w["damper_force_scale"])),
+        TunedParameter("W_u ARB size", ("arb_force_scale",), 2.8, 4.2, lg(w["arb_force_scale"])),
+        TunedParameter("road bandwidth", ("road_bandwidth_hz",), -0.5, 1.3, lg(w["road_bandwidth_hz"])),
+        TunedParameter("allocation regularisation", ("alloc_reg",), -3.0, 0.5, lg(w["alloc_reg"])),
+        TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
+    ]
+    return w, params
+
+
+PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
+
+
+def problem(controller: str, reference: dict, scenarios, car: dict | None = None):
+    """The :class:`TuningProblem` of a controller with the given reference and training scenarios."""
+    from .tuning import TuningProblem
+
+    base, params = PROBLEMS[controller]()
+    return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}))
+
+
+__all__ = ["PROBLEMS", "problem", "lqr_problem_parts", "hinf_problem_parts"]

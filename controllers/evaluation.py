@@ -1,0 +1,362 @@
+"""Closed-loop evaluation of controller candidates for comfort design work: scenarios, metrics, baseline reference.
+
+This is the ONE module of ``controllers/`` that reaches into ``cosim`` (the ISO 2631 metrics and the scenario
+catalogue, imported lazily in :func:`_cosim`); it belongs to the car study and moves there when ``cosim/`` is
+split (then only :func:`_cosim` changes).  Everything runs in process (:mod:`controllers.closed_loop`, the same
+exchange order as the FMU master, so a run here equals a ``cosim run`` to rounding).
+
+A *candidate spec* is a JSON-serialisable dict::
+
+    {"controller": "lqr-ca" | "hinf-ca" | "lpv-hinf" | "passive" | "skyhook" | ...,
+     "weights": {...},          # the design module's weight overrides (designed controllers only)
+     "scenarios": [name or {"name":..., "toml": "..."} ...],
+     "params": {...},           # vehicle parameter overrides of the *car* (the design always uses the nominal car)
+     "grid": true}              # also check the +-20 % mass/Ixx/Iyy robust-stability grid
+
+and :func:`evaluate_spec` returns ``{"design": {...}, "runs": {scenario: metrics}}`` where each metrics dict is
+``cosim.metrics.compute_metrics``'s plus ``"extra"``: peak suspension deflections against the bump-stop gaps and
+the count of *commands* outside the actuator limits.  :func:`evaluate_batch` maps a list of specs with at most
+two worker processes: the pluggable ``evaluate(list_of_specs) -> list_of_results`` of :mod:`controllers.tuning`.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Callable, Iterable, Sequence
+
+import numpy as np
+
+from plant.params import VehicleParams, load_params
+from plant.scenario import Scenario, parse_scenario
+from plant.signals import per_corner
+
+from .closed_loop import simulate_closed_loop
+
+#: the ten built-in scenarios (training set of the comfort tuning)
+TRAINING_SCENARIOS: tuple[str, ...] = (
+    "turn-180", "ramp", "two-bumps", "sine-dwell", "turn-180-steer",
+    "iso8608-a-100", "iso8608-b-80", "iso8608-c-60", "iso8608-d-40", "iso8608-e-20",
+)
+BASELINE_NAMES: tuple[str, ...] = ("skyhook", "groundhook", "add", "sh-add")
+DESIGNED_NAMES: tuple[str, ...] = ("lqr-ca", "hinf-ca", "lpv-hinf")
+ISO_KEYS: tuple[str, ...] = ("vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2")
+#: a (scenario, metric) pair counts where the passive car's value reaches this (issue 11)
+EXCITED = 1e-3
+
+
+def _cosim():
+    """The car-study functions this module uses (the one place that imports cosim)."""
+    from cosim.catalogue import resolve_scenario
+    from cosim.metrics import compute_metrics
+
+    return resolve_scenario, compute_metrics
+
+
+def builtin_scenario_text(name: str) -> str:
+    """The TOML text of a built-in scenario."""
+    from cosim.catalogue import scenario_path
+
+    return scenario_path(name).read_text()
+
+
+# ---------------------------------------------------------------------------------------------------------
+# scenarios
+# ---------------------------------------------------------------------------------------------------------
+def scenario_of(entry: str | dict) -> Scenario:
+    """A scenario from a built-in name, a file path or ``{"name": ..., "toml": text}`` (generated variants)."""
+    if isinstance(entry, dict):
+        return parse_scenario(entry["toml"], source=entry.get("name", "<generated>"))
+    resolve_scenario, _ = _cosim()
+    return resolve_scenario(entry)
+
+
+def scenario_name(entry: str | dict) -> str:
+    return entry["name"] if isinstance(entry, dict) else str(entry)
+
+
+def variant(name: str, new_name: str, *, speed_kmh: float | None = None, seed: int | None = None,
+            duration_s: float | None = None) -> dict:
+    """A generated scenario: a built-in with another speed, road seed or duration (``{"name", "toml"}``)."""
+    import re
+
+    text = builtin_scenario_text(name)
+    text = re.sub(r'^name = ".*"', f'name = "{new_name}"', text, count=1, flags=re.M)
+    text = re.sub(r'^description = "(.*)"', lambda m: f'description = "{m.group(1)} [validation variant of '
+                  f'{name}]"', text, count=1, flags=re.M)
+    for key, value in (("speed_kmh", speed_kmh), ("seed", seed), ("duration_s", duration_s)):
+        if value is not None:
+            text, k = re.subn(rf"^{key} = [-+0-9.eE]+", f"{key} = {value}", text, count=1, flags=re.M)
+            if not k:
+                raise ValueError(f"{name}: no {key} to change")
+    sc = parse_scenario(text, source=new_name)  # fails here, naming the key, if the variant is malformed
+    rnd = sc.road.random
+    if rnd is not None:  # the random road must outlast the run (front axle travel + fade + the wheelbase)
+        need = math.ceil(sc.speed_m_s * sc.duration_s + rnd.fade_m + 10.0)
+        if rnd.length_m < need:
+            text = re.sub(r"^length_m = [-+0-9.eE]+", f"length_m = {float(need)}", text, count=1, flags=re.M)
+            parse_scenario(text, source=new_name)
+    return {"name": new_name, "toml": text}
+
+
+#: validation road and manoeuvre variants: other seeds and speeds than the training built-ins
+VALIDATION_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "val-iso8608-a-120-s11", {"speed_kmh": 120.0, "seed": 11}),
+    ("iso8608-b-80", "val-iso8608-b-100-s12", {"speed_kmh": 100.0, "seed": 12}),
+    ("iso8608-c-60", "val-iso8608-c-80-s13", {"speed_kmh": 80.0, "seed": 13}),
+    ("iso8608-d-40", "val-iso8608-d-50-s14", {"speed_kmh": 50.0, "seed": 14}),
+    ("iso8608-e-20", "val-iso8608-e-30-s15", {"speed_kmh": 30.0, "seed": 15}),
+    ("iso8608-b-80", "val-iso8608-b-60-s22", {"speed_kmh": 60.0, "seed": 22}),
+    ("iso8608-c-60", "val-iso8608-c-40-s23", {"speed_kmh": 40.0, "seed": 23}),
+    ("iso8608-d-40", "val-iso8608-d-30-s24", {"speed_kmh": 30.0, "seed": 24}),
+    ("ramp", "val-ramp-40", {"speed_kmh": 40.0}),
+    ("two-bumps", "val-two-bumps-40", {"speed_kmh": 40.0}),
+    ("turn-180", "val-turn-180-70", {"speed_kmh": 70.0, "duration_s": 24.0}),
+    ("turn-180-steer", "val-turn-180-steer-70", {"speed_kmh": 70.0, "duration_s": 24.0}),
+)
+#: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
+HEAVY_CAR_FACTOR = 1.15
+
+
+def validation_scenarios() -> list[dict]:
+    """The generated validation scenarios (nominal car)."""
+    return [variant(base, name, **kw) for base, name, kw in VALIDATION_VARIANTS]
+
+
+def heavy_car() -> dict:
+    """Parameter overrides of the validation car: mass, Ixx, Iyy x 1.15."""
+    p = load_params()
+    f = HEAVY_CAR_FACTOR
+    return {"mass": p.mass * f, "ixx": p.ixx * f, "iyy": p.iyy * f}
+
+
+def write_validation_scenarios(folder: str | Path) -> list[Path]:
+    """Write the validation variants as TOML files (to inspect or ``cosim run --scenario FILE``)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for v in validation_scenarios():
+        path = folder / f"{v['name']}.toml"
+        path.write_text(v["toml"])
+        out.append(path)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------------------
+# controllers
+# ---------------------------------------------------------------------------------------------------------
+def design_candidate(controller: str, weights: dict | None, params: VehicleParams):
+    """Design a controller with weight overrides (nominal car); returns (artifact, synthesis seconds)."""
+    import importlib
+
+    from .registry import DESIGNED
+
+    module = importlib.import_module(DESIGNED[controller].module)
+    t0 = time.perf_counter()
+    art = module.design_with(params, weights or {}) if hasattr(module, "design_with") else module.design(params)
+    return art, time.perf_counter() - t0
+
+
+def make_law(controller: str, artifact, params: VehicleParams):
+    """Run-time law of any controller (designed from an artifact, passive or a baseline)."""
+    from .baselines import BASELINES, make_baseline
+    from .passive import PassiveController
+    from .registry import make_controller
+
+    if controller == "passive":
+        return PassiveController(params)
+    if controller in BASELINES:
+        return make_baseline(controller, params)
+    return make_controller(controller, artifact, params)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# one run
+# ---------------------------------------------------------------------------------------------------------
+def command_violations(result: np.ndarray, p: VehicleParams, tol: float = 1e-9) -> int:
+    """Samples whose *commands* leave the actuator limits (c outside [c_min, c_max], |F_arb| > F_max).
+
+    A semi-active damper command is a coefficient, so inside [c_min, c_max] (c_min >= 0) it is dissipative by
+    construction: the semi-active constraint (5.1) holds for every command in range.
+    """
+    c = np.column_stack([result[n] for n in per_corner("c_cmd")])
+    f = np.column_stack([result["arb_cmd_front"], result["arb_cmd_rear"]])
+    bad = ((c < p.damper_c_min - tol * p.damper_c_max) | (c > p.damper_c_max * (1 + tol))).any(axis=1)
+    bad |= (np.abs(f) > p.arb_force_max * (1 + tol)).any(axis=1)
+    bad |= ~np.isfinite(c).all(axis=1) | ~np.isfinite(f).all(axis=1)
+    return int(np.count_nonzero(bad))
+
+
+def run_metrics(law, scenario: Scenario, car: VehicleParams, *, controller: str,
+                active_arb: bool = True) -> dict:
+    """Simulate one closed loop and return its metrics (``compute_metrics`` + ``extra``)."""
+    _, compute_metrics = _cosim()
+    t0 = time.perf_counter()
+    res = simulate_closed_loop(law, scenario, car, active_arb=active_arb)
+    wall = time.perf_counter() - t0
+    m = compute_metrics(res, scenario=scenario.name, controller=controller, step_size_s=1e-3,
+                        stop_time_s=scenario.duration_s, c_min=car.damper_c_min, c_max=car.damper_c_max,
+                        arb_force_limit=car.arb_force_max, wall_time_s=wall, partial=False,
+                        lateral=scenario.lateral)
+    defl = np.column_stack([res[n] for n in per_corner("defl")])
+    finite = bool(np.all(np.isfinite(defl)))
+    m["extra"] = {
+        "max_compression_m": float(-np.min(defl)) if finite else math.inf,
+        "max_rebound_m": float(np.max(defl)) if finite else math.inf,
+        "bump_gap_compression_m": car.bump_gap_compression,
+        "bump_gap_rebound_m": car.bump_gap_rebound,
+        "command_violations": command_violations(res, car),
+        "finite": finite,
+        "max_abs_roll_deg": float(np.degrees(np.max(np.abs(res["roll"])))) if finite else math.inf,
+    }
+    return m
+
+
+def design_spec(spec: dict) -> tuple[Any, dict]:
+    """Design a spec's controller (nominal car) and check its robust-stability grid: (artifact, design record)."""
+    controller = spec["controller"]
+    record: dict[str, Any] = {}
+    if controller not in DESIGNED_NAMES:
+        return None, record
+    nominal = load_params()
+    try:
+        artifact, syn = design_candidate(controller, spec.get("weights"), nominal)
+    except Exception as exc:  # a weight set may make the synthesis fail: a hard penalty, not a crash
+        return None, {"failed": f"{type(exc).__name__}: {exc}"}
+    record["synthesis_time_s"] = syn
+    if spec.get("grid", True):
+        from .registry import robust_stability_grid
+
+        grid = robust_stability_grid(controller, artifact, nominal)
+        record["grid_worst_pole"] = max(r["worst_pole"] for r in grid)
+        record["grid_stable"] = all(r["stable"] for r in grid)
+    record["info"] = {k: artifact.info.get(k) for k in ("gamma", "max_real_pole_design",
+                                                         "max_real_pole_with_actuators")}
+    return artifact, record
+
+
+def run_spec(spec: dict, artifact=None) -> dict:
+    """Run every scenario of ``spec`` with a designed ``artifact`` (None for passive and the baselines)."""
+    controller = spec["controller"]
+    car = load_params().replace(**spec["params"]) if spec.get("params") else load_params()
+    runs = {}
+    for entry in spec.get("scenarios", TRAINING_SCENARIOS):
+        sc = scenario_of(entry)
+        try:
+            law = make_law(controller, artifact, car)
+            m = run_metrics(law, sc, car, controller=controller, active_arb=controller != "passive")
+        except Exception as exc:  # diverging loop (e.g. NaN): hard penalty
+            m = {"failed": f"{type(exc).__name__}: {exc}"}
+        runs[scenario_name(entry)] = m
+    return runs
+
+
+def evaluate_spec(spec: dict) -> dict:
+    """Design (if needed), check the robust-stability grid (``spec["grid"]``, default on) and run every scenario."""
+    artifact, record = design_spec(spec)
+    if "failed" in record:
+        return {"design": record, "runs": {}}
+    return {"design": record, "runs": run_spec(spec, artifact)}
+
+
+def _run_task(task):
+    spec, artifact = task
+    return run_spec(spec, artifact)
+
+
+def evaluate_batch(specs: Sequence[dict], processes: int = 2) -> list[dict]:
+    """Evaluate candidate specs in process (``processes`` = 1) or with a pool of at most 2 processes.
+
+    Two phases: every spec is designed once (synthesis and robust-stability grid, one task per spec), then every
+    (spec, scenario) run is one task, so two processes stay busy even for a batch of one candidate.
+    """
+    processes = max(1, min(int(processes), 2))
+    pool = None
+    if processes > 1:
+        import multiprocessing as mp
+
+        pool = mp.get_context("fork").Pool(processes, initializer=_single_thread_blas)
+    try:
+        mapper = pool.map if pool is not None else (lambda f, xs, chunksize=1: list(map(f, xs)))
+        designs = mapper(design_spec, list(specs), chunksize=1)
+        out = [{"design": rec, "runs": {}} for _, rec in designs]
+        tasks, owners = [], []
+        for i, (s, (art, rec)) in enumerate(zip(specs, designs)):
+            if "failed" in rec:
+                continue
+            for entry in s.get("scenarios", TRAINING_SCENARIOS):
+                tasks.append(({**s, "scenarios": [entry]}, art))
+                owners.append(i)
+        parts = mapper(_run_task, tasks, chunksize=1)
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+    for i, part in zip(owners, parts):
+        out[i]["runs"].update(part)
+    return out
+
+
+def _single_thread_blas() -> None:
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:  # numpy is already imported in a forked worker: limit its BLAS pool if threadpoolctl is there
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(1)
+    except Exception:
+        pass
+
+
+# ---------------------------------------------------------------------------------------------------------
+# reference: passive car and the four baselines
+# ---------------------------------------------------------------------------------------------------------
+def _reference_key(scenarios: Iterable, car: dict | None) -> str:
+    from dataclasses import asdict
+
+    from .baselines import DEFAULT_GAINS
+
+    payload = {"scenarios": [e if isinstance(e, str) else e["toml"] for e in scenarios], "car": car or {},
+               "gains": asdict(DEFAULT_GAINS), "params": asdict(load_params())}
+    return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def reference(scenarios: Sequence = TRAINING_SCENARIOS, car: dict | None = None, *,
+              cache_dir: str | Path | None = "build/comfort", processes: int = 2) -> dict:
+    """Metrics of the passive car and of the four baselines on ``scenarios`` (cached by content).
+
+    Returns ``{controller: {scenario: metrics}}`` for ``passive`` and :data:`BASELINE_NAMES`.
+    """
+    path = None
+    if cache_dir is not None:
+        path = Path(cache_dir) / f"reference-{_reference_key(scenarios, car)}.json"
+        if path.is_file():
+            return json.loads(path.read_text())
+    names = ("passive",) + BASELINE_NAMES
+    specs = [{"controller": n, "scenarios": list(scenarios), "params": car or {}} for n in names]
+    results = evaluate_batch(specs, processes)
+    out = {n: r["runs"] for n, r in zip(names, results)}
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(out, default=float))
+    return out
+
+
+def best_baseline(ref: dict, scenario: str, key: str) -> tuple[str, float]:
+    """The best of the four baselines on one (scenario, ISO metric) pair: (name, value)."""
+    vals = {b: ref[b][scenario]["iso2631"][key] for b in BASELINE_NAMES}
+    name = min(vals, key=vals.get)
+    return name, vals[name]
+
+
+def excited(ref: dict, scenario: str, key: str) -> bool:
+    return ref["passive"][scenario]["iso2631"][key] >= EXCITED
+
+
+__all__ = ["TRAINING_SCENARIOS", "BASELINE_NAMES", "DESIGNED_NAMES", "ISO_KEYS", "EXCITED", "scenario_of",
+           "scenario_name", "design_candidate", "make_law", "command_violations", "run_metrics", "design_spec",
+           "run_spec", "evaluate_spec",
+           "evaluate_batch", "reference", "best_baseline", "excited"]

@@ -1,0 +1,69 @@
+"""Issue 11 helpers: the ISO design filters, the validation scenarios, the evaluation of candidate specs."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controllers import evaluation as ev
+from controllers.weights import ISO2631_ANNEX_A, iso2631_design_filter
+from cosim.metrics import ISO2631_PARAMETERS, weighting_magnitude
+from plant.params import load_params
+
+
+@pytest.mark.parametrize("name", ["Wk", "We"])
+def test_design_filters_are_the_evaluation_weightings(name):
+    """Same Annex A table as the metrics; the design filter (no 100 Hz band limit) within 0.5 % up to 30 Hz."""
+    evaluation = dataclasses.asdict(ISO2631_PARAMETERS[name])
+    if not np.isfinite(evaluation["f5"]):  # no upward step (W_e): its Q values are placeholders
+        evaluation = {k: v for k, v in evaluation.items() if k not in ("f5", "q5", "f6", "q6")}
+    assert ISO2631_ANNEX_A[name] == evaluation
+    f = np.logspace(-1, np.log10(30.0), 60)
+    W = iso2631_design_filter(name)
+    mag = np.abs(W(2j * np.pi * f)).ravel()
+    np.testing.assert_allclose(mag, weighting_magnitude(name, f), rtol=5e-3)
+    assert W.nstates == (6 if name == "Wk" else 4) and np.all(np.linalg.eigvals(W.A).real < 0)
+    full = iso2631_design_filter(name, band_limit=True)
+    np.testing.assert_allclose(np.abs(full(2j * np.pi * f)).ravel(), weighting_magnitude(name, f), rtol=1e-6)
+
+
+def test_validation_scenarios_differ_from_training_and_outlast_their_run():
+    val = ev.validation_scenarios()
+    train = {ev.scenario_of(s).road.random.seed for s in ev.TRAINING_SCENARIOS if ev.scenario_of(s).road.random}
+    names = set()
+    for v in val:
+        sc = ev.scenario_of(v)
+        names.add(sc.name)
+        assert sc.name.startswith("val-") and sc.name == v["name"]
+        if sc.road.random is not None:
+            assert sc.road.random.seed not in train  # other seeds than the tuning saw
+            assert sc.road.random.length_m >= sc.speed_m_s * sc.duration_s + sc.road.random.fade_m
+    assert len(names) == len(val)
+    heavy = ev.heavy_car()
+    p = load_params()
+    assert heavy == pytest.approx({"mass": 1.15 * p.mass, "ixx": 1.15 * p.ixx, "iyy": 1.15 * p.iyy})
+
+
+def test_command_violations_count_commands_outside_the_limits():
+    p = load_params()
+    names = ["c_cmd_fl", "c_cmd_fr", "c_cmd_rl", "c_cmd_rr", "arb_cmd_front", "arb_cmd_rear"]
+    rows = np.array([[p.damper_c_min, p.damper_c_max, 1000.0, 2000.0, 0.0, p.arb_force_max],
+                     [p.damper_c_min - 1.0, 1000.0, 1000.0, 1000.0, 0.0, 0.0],
+                     [1000.0, 1000.0, 1000.0, 1000.0, 1.01 * p.arb_force_max, 0.0],
+                     [1000.0, 1000.0, np.nan, 1000.0, 0.0, 0.0]])
+    rec = np.empty(len(rows), dtype=[(n, float) for n in names])
+    for i, n in enumerate(names):
+        rec[n] = rows[:, i]
+    assert ev.command_violations(rec, p) == 3
+
+
+def test_a_candidate_spec_is_designed_checked_and_run():
+    """One spec through the in-process evaluator: design record with the +-20 % grid, metrics with extras."""
+    out = ev.evaluate_batch([{"controller": "lqr-ca", "weights": {"allocation": "qp"},
+                              "scenarios": [ev.variant("ramp", "ramp-short", duration_s=1.5)]}], processes=1)[0]
+    assert out["design"]["grid_stable"] is True and out["design"]["synthesis_time_s"] < 1.0
+    m = out["runs"]["ramp-short"]
+    assert m["extra"]["command_violations"] == 0 and m["extra"]["finite"]
+    assert m["constraint"]["active_force_violations"] == 0  # the semi-active constraint on the car
+    assert 0 < m["iso2631"]["vertical_acc_wk_m_s2"] < 1.0

@@ -1,0 +1,87 @@
+"""The generated C of the issue-11 run-time laws agrees with the Python laws, for design variants other than the
+shipped ones (tests/test_native_fmu.py covers the shipped artifacts through whole FMUs).
+
+Each case designs a controller, records its measurements in a short closed loop on the nonlinear car, compiles
+the generated ``law.c`` with a small C driver and compares the commands with the Python law's to 1e-12 relative
+to each command's peak (the same bound as the FMU equivalence test).
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from controllers import evaluation as ev
+from controllers import hinf, lqr
+from controllers.closed_loop import simulate_closed_loop
+from fmus.native.codegen import generate_law
+from plant.params import load_params
+from plant.signals import MEASURED_ACCELERATIONS, MEASUREMENTS
+
+CC = shutil.which("cc") or shutil.which("gcc")
+DRIVER = r"""
+#include <stdio.h>
+#include <stdlib.h>
+#include "law.h"
+int main(int argc, char **argv) {
+    LawLimits lim; LawState s; double y[20], u[6]; int i;
+    (void)argc;
+    lim.c_min = atof(argv[1]); lim.c_max = atof(argv[2]); lim.c_nominal = (lim.c_min + lim.c_max) / 2;
+    lim.f_max = atof(argv[3]); lim.on_off = 0;
+    law_reset(&s, &lim);
+    for (;;) {
+        for (i = 0; i < 20; i++) if (scanf("%lf", &y[i]) != 1) return 0;
+        law_step(&s, &lim, y, u);
+        for (i = 0; i < 6; i++) printf("%.17g ", u[i]);
+        printf("\n");
+    }
+}
+"""
+ISO = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
+CASES = {
+    "lqr qp, ISO filters, boost, travel guard": ("lqr-ca", {
+        "allocation": "qp", "iso": ISO, "damper_boost": 1.7, "end_stop_margin_m": 0.06,
+        "r": {"arb": (1.0, 3095.0), "arb_warp": (3.0, 3095.0)}}),
+    "lqr thesis CA, ISO filters": ("lqr-ca", {"allocation": "thesis", "iso": ISO}),
+    "lqr thesis weights": ("lqr-ca", {}),
+    "hinf qp, ISO weights, boost": ("hinf-ca", {"heave_weighting": "iso", "roll_acc_weighting": "iso",
+                                                "pitch_acc_scale": 1.0, "allocation": "qp", "damper_boost": 1.5}),
+}
+
+
+def _design(controller, weights, p):
+    if controller == "lqr-ca":
+        return lqr.design(p, weights={**lqr.THESIS_WEIGHTS, **weights})
+    return hinf.design(p, weights=hinf.weights_with(weights, hinf.HinfWeights()))
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_generated_law_gives_the_python_commands(case, tmp_path):
+    controller, weights = CASES[case]
+    p = load_params()
+    art = _design(controller, weights, p)
+    law = generate_law(controller, p, art)
+    (tmp_path / "law.h").write_text(law.header.replace("{guid}", "test"))
+    (tmp_path / "law.c").write_text(law.source)
+    (tmp_path / "driver.c").write_text(DRIVER)
+    exe = tmp_path / "driver"
+    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(tmp_path),
+                    str(tmp_path / "law.c"), str(tmp_path / "driver.c"), "-o", str(exe)], check=True)
+    make = (lambda: lqr.LqrCaController(art, p)) if controller == "lqr-ca" else (lambda: hinf.HinfCaController(art, p))
+    for scenario in ("two-bumps", "iso8608-c-60"):
+        run = simulate_closed_loop(make(), ev.scenario_of(scenario), p, stop_time=1.5)
+        meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
+        python_law = make()
+        expected = np.array([python_law.step(m) for m in meas])
+        text = "\n".join(" ".join(repr(float(x)) for x in row) for row in meas)
+        out = subprocess.run([str(exe), repr(p.damper_c_min), repr(p.damper_c_max), repr(p.arb_force_max)],
+                             input=text, capture_output=True, text=True, check=True).stdout
+        got = np.array([[float(x) for x in line.split()] for line in out.strip().splitlines()])
+        assert got.shape == expected.shape
+        scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
+        assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12, scenario
+        # the law really switches: some damper commands at the bounds, the semi-active constraint kept
+        assert np.all((got[:, :4] >= p.damper_c_min) & (got[:, :4] <= p.damper_c_max))

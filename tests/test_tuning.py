@@ -1,0 +1,119 @@
+"""The comfort tuning loop (controllers.tuning): objective, penalties, CMA-ES on a tiny budget, resuming."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from controllers import tuning
+from controllers.tuning import HARD, TunedParameter, TuningProblem
+
+SCEN = ["road", "turn"]
+KEYS = tuning.ISO_KEYS
+
+
+def _metrics(v, roll=1.0, finite=True, compression=0.01):
+    return {"iso2631": dict(zip(KEYS, v)), "rms": {"roll_deg": roll},
+            "extra": {"finite": finite, "command_violations": 0, "max_compression_m": compression,
+                      "max_rebound_m": 0.01, "bump_gap_compression_m": 0.07, "bump_gap_rebound_m": 0.09}}
+
+
+REFERENCE = {
+    "passive": {"road": _metrics([1.0, 1.0, 1.0]), "turn": _metrics([0.0, 1.0, 0.0])},
+    "skyhook": {"road": _metrics([0.6, 0.5, 0.6]), "turn": _metrics([0.0, 0.2, 0.0])},
+    "groundhook": {"road": _metrics([0.9, 0.9, 0.9]), "turn": _metrics([0.0, 0.3, 0.0])},
+    "add": {"road": _metrics([0.7, 0.6, 0.8]), "turn": _metrics([0.0, 0.25, 0.0])},
+    "sh-add": {"road": _metrics([0.65, 0.55, 0.5]), "turn": _metrics([0.0, 0.22, 0.0])},
+}
+
+
+def fake_evaluate(specs):
+    """A cheap stand-in for the closed loop: ISO values are smooth functions of two weights."""
+    out = []
+    for s in specs:
+        a = s["weights"]["a"]
+        b = s["weights"]["b"][0]
+        road = [0.6 * (1 + (np.log10(a) - 0.3) ** 2), 0.5 * (1 + (np.log10(b) + 0.2) ** 2), 0.5]
+        turn = [0.0, 0.2 * (1 + 0.5 * (np.log10(b) + 0.2) ** 2), 0.0]
+        out.append({"design": {"grid_stable": bool(a < 30.0), "grid_worst_pole": -1.0 if a < 30 else 0.5},
+                    "runs": {"road": _metrics(road, 0.5), "turn": _metrics(turn, 0.5)}})
+    return out
+
+
+def _problem():
+    params = [TunedParameter("a", ("a",), -1.0, 2.0, 1.0), TunedParameter("b", ("b", 0), -1.0, 1.0, 0.5)]
+    return TuningProblem("demo", {"a": 1.0, "b": (1.0, 5.0)}, params, SCEN, REFERENCE)
+
+
+def test_apply_writes_ten_to_the_x_at_the_paths():
+    w = tuning.apply({"a": 1.0, "b": (1.0, 5.0), "c": {"d": (2.0, 3.0)}},
+                     [TunedParameter("a", ("a",), -1, 1, 0), TunedParameter("d", ("c", "d", 0), -1, 1, 0)],
+                     [0.5, -1.0])
+    assert w["a"] == pytest.approx(10 ** 0.5) and w["c"]["d"] == [0.1, 3.0] and w["b"] == [1.0, 5.0]
+
+
+def test_objective_counts_excited_pairs_against_the_best_baseline():
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    score, b = tuning.objective(result, REFERENCE, SCEN)
+    # excited: road vertical, roll, pitch; turn roll (its vertical and pitch are below 1e-3)
+    assert b["pairs"] == 3 and set(b["ratios"]) == {"road|" + KEYS[0], "road|" + KEYS[1], "road|" + KEYS[2],
+                                                    "turn|" + KEYS[1]}
+    assert b["ratios"]["road|" + KEYS[1]] == pytest.approx(0.6 / 0.5)  # best baseline: skyhook
+    assert b["wins"] == 2 and not b["hard"]
+    assert score < HARD
+
+
+@pytest.mark.parametrize("change, key", [
+    (lambda r: r["design"].update(grid_stable=False, grid_worst_pole=0.3), "grid_unstable"),
+    (lambda r: r["runs"]["road"]["extra"].update(command_violations=3), "commands:road"),
+    (lambda r: r["runs"]["road"]["extra"].update(max_compression_m=0.08), "bump_stop:road"),
+    (lambda r: r["runs"]["turn"].update(handling={"fmvss126_pass": False}), "fmvss126:turn"),
+    (lambda r: r["runs"]["turn"]["extra"].update(finite=False), "failed:turn"),
+])
+def test_every_hard_constraint_costs_at_least_one_hard_penalty(change, key):
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    change(result)
+    score, b = tuning.objective(result, REFERENCE, SCEN)
+    assert key in b["hard"] and score >= HARD
+
+
+def test_tiny_tuning_run_improves_and_resumes_to_the_same_record(tmp_path):
+    prob = _problem()
+    full = tuning.tune(prob, evaluate=fake_evaluate, budget=24, popsize=6, seed=3,
+                       state_file=tmp_path / "full.json", log=None)
+    assert full["evaluations"] == 24 and full["generations"] == 4
+    assert full["best"]["score"] <= full["history"][0]["best_score"]
+    # interrupted after two generations, then resumed from its state file
+    part = tmp_path / "part.json"
+    first = tuning.tune(prob, evaluate=fake_evaluate, budget=12, popsize=6, seed=3, state_file=part, log=None)
+    assert first["generations"] == 2
+    calls = []
+
+    def counting(specs):
+        calls.append(len(specs))
+        return fake_evaluate(specs)
+
+    resumed = tuning.tune(prob, evaluate=counting, budget=24, popsize=6, seed=3, state_file=part, log=None)
+    assert calls == [6, 6]  # only the two missing generations were evaluated
+    assert resumed["generations"] == 4
+    assert [h["scores"] for h in resumed["history"]] == [h["scores"] for h in full["history"]]
+    assert resumed["best"] == full["best"]
+    saved = json.loads(part.read_text())
+    assert len(saved["record"]["candidates"]) == 24
+
+
+def test_state_of_another_problem_is_not_resumed(tmp_path):
+    prob = _problem()
+    tuning.tune(prob, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=tmp_path / "s.json", log=None)
+    other = TuningProblem("demo", {"a": 2.0, "b": (1.0, 5.0)}, prob.parameters, SCEN, REFERENCE)
+    with pytest.raises(ValueError, match="another tuning problem"):
+        tuning.tune(other, evaluate=fake_evaluate, budget=12, popsize=6, state_file=tmp_path / "s.json", log=None)
+
+
+def test_convergence_figure_is_written(tmp_path):
+    record = tuning.tune(_problem(), evaluate=fake_evaluate, budget=12, popsize=6, seed=1, log=None)
+    path = tuning.plot_convergence(record, tmp_path / "c.png")
+    assert path.is_file() and path.stat().st_size > 1000
