@@ -69,6 +69,17 @@ def main() -> None:
     print("\nbaselines on the same pairs:\n")
     for b, (mv, mr, rv, rr) in base.items():
         print(f"  {b:10s} mean W_k {mv:.3f}, mean W_e roll {mr:.3f}")
+    # the two T1 criteria directly: wins (vertical + roll pairs <= 1) against the worst ratio
+    wins = np.array([sum(r <= 1 for r in p[2]) + sum(r <= 1 for r in p[3]) for p in pts])
+    worst = np.array([max(max(p[2]), max(p[3])) for p in pts])
+    n_pairs = len(pts[0][2]) + len(pts[0][3])
+    print(f"\nT1 criteria over the feasible candidates ({n_pairs} vertical + roll pairs; target >= "
+          f"{int(np.ceil(0.8 * n_pairs))} wins and worst <= 1.15):\n")
+    print("| worst ratio at most | most wins |")
+    print("|---|---|")
+    for lim in (1.15, 1.2, 1.25, 1.3, 1.4, 1.6, 2.0):
+        sel = worst <= lim
+        print(f"| {lim:.2f} | {int(wins[sel].max()) if sel.any() else '-'} |")
     best_v = min(max(p[2]) for p in pts)
     print(f"\nsmallest worst W_k ratio of any candidate: {best_v:.3f}; "
           f"most W_k wins of any candidate: {max(sum(r <= 1 for r in p[2]) for p in pts)}/{len(pts[0][2])}")
@@ -77,7 +88,7 @@ def main() -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.5, 5))
+    fig, (ax, ax2) = plt.subplots(1, 2, figsize=(12, 5))
     ax.scatter(xy[:, 0], xy[:, 1], s=10, c=[c["generation"] for c in cands], cmap="viridis", label="candidates")
     ax.plot(xy[front, 0], xy[front, 1], "-o", color="tab:red", ms=4, label="Pareto front")
     for b, (mv, mr, _, _) in base.items():
@@ -90,6 +101,16 @@ def main() -> None:
     ax.set_title(f"{state['controller']}: {len(cands)} feasible candidates (colour: generation)")
     ax.legend(loc="upper right", fontsize=8)
     ax.grid(alpha=0.3)
+    ax2.scatter(worst, wins, s=12, c=[c["generation"] for c in cands], cmap="viridis")
+    ax2.axvline(1.15, color="tab:red", lw=0.8)
+    ax2.axhline(0.8 * n_pairs, color="tab:red", lw=0.8)
+    ax2.fill_between([0.9, 1.15], 0.8 * n_pairs, n_pairs, color="tab:red", alpha=0.1, label="T1 target region")
+    ax2.set_xlim(0.9, max(2.0, float(np.percentile(worst, 90))))
+    ax2.set_ylim(0, n_pairs)
+    ax2.set_xlabel("worst vertical/roll ratio to the best baseline")
+    ax2.set_ylabel(f"pairs at or below the best baseline (of {n_pairs})")
+    ax2.legend(loc="upper right", fontsize=8)
+    ax2.grid(alpha=0.3)
     fig.tight_layout()
     out = Path(args.out) / f"pareto-{state['controller']}.png"
     out.parent.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,21 @@ Run time (every sample)
     calls); callers that time it should set OPENBLAS_NUM_THREADS=1 before numpy is imported.
     ``reallocate=True`` (CA2 on top) is available for comparison; the tuning (benchmarks/tune_hinf.py) kept
     the variant that is better on the ISO metrics, see ``DEFAULT_REALLOCATE``.
+
+ISO comfort (issue 11)
+    ``HinfWeights.heave_weighting = "iso"``: the Annex A W_k (6 states) replaces (5.11) on the heave
+    acceleration; ``roll_acc_weighting = "iso"`` puts W_e on the roll acceleration, ``pitch_acc_scale`` > 0 adds
+    W_e on the pitch acceleration.  ``allocation = "qp"``: the four damper forces closest to the request in the
+    body-acceleration metric G^T diag(alloc) G + reg I (``allocation_metric``), with the ARB force the limited
+    actuator has not delivered yet (the anti-windup model's f_act) made up by the dampers; ``damper_boost``
+    scales the damper request.  The shipped weights are the CMA-ES choice of ``benchmarks/tune_comfort.py``
+    (controllers/tuned/hinf-ca.json; 11 log-scaled scalars, 100 evaluations of the ten built-ins, 49.5 min on
+    the loaded 2-core machine): it raises the roll performance a lot (two-bumps W_e roll 0.39 of the best
+    baseline, ISO roads 0.82-1.12) but not the vertical one (W_k 1.36-1.50 of the best baseline on the ISO
+    roads, i.e. about passive): the tuner *lowered* the W_k weight (heave_acc_scale 0.1 -> 1.9 m/s^2), because
+    with a heavy W_k the worst-case gain gamma is the road -> heave channel near wheel hop, which no damper
+    force of the design model reduces much, and every other channel goes slack.  An H-inf norm bounds the worst
+    frequency; the ISO metric is an RMS over the road spectrum: the two objectives disagree in the damper channel.
 """
 from __future__ import annotations
 

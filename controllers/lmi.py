@@ -72,7 +72,8 @@ def null_bases(B2, C2, D12, D21):
 
 def solve_projection(vertices, B2, C2, D12, D21, *, eps: float = 1e-6, relax: float = 1.10,
                      margin_rel: float = 1e-4, xy_bound: float = 1e3, coupling_gap: float = 0.2,
-                     solver: str = "CLARABEL", verbose: bool = False) -> LmiSolution:
+                     solver: str = "CLARABEL", verbose: bool = False,
+                     solver_opts: dict | None = None) -> LmiSolution:
     """Step 1: minimise gamma over common (X, Y); then re-solve at relax*gamma_min for conditioning.
 
     Parameters
@@ -82,12 +83,15 @@ def solve_projection(vertices, B2, C2, D12, D21, *, eps: float = 1e-6, relax: fl
     relax
         The design gamma is relax * gamma_min; the second solve maximises the margin of [X I; I Y] and keeps
         X, Y bounded, which keeps the controller (3.22) well conditioned.
+    solver_opts
+        Keyword options of the solver (e.g. Clarabel's tolerances); the certificate does not rest on them: the
+        returned (X, Y, gamma) are checked by the LMIs' eigenvalues (``residuals``) and, after the
+        reconstruction, by the bounded-real lemma of every vertex closed loop.
     """
     import time
     n = B2.shape[0]
     Nx, Ny = null_bases(B2, C2, D12, D21)
     t0 = time.perf_counter()
-
     def build(gamma_fixed=None, mrg=eps):
         X = cp.Variable((n, n), symmetric=True)
         Y = cp.Variable((n, n), symmetric=True)
@@ -104,7 +108,7 @@ def solve_projection(vertices, B2, C2, D12, D21, *, eps: float = 1e-6, relax: fl
     # keep the Lyapunov matrices bounded (scaled coordinates: O(1) entries expected)
     cons += [X << xy_bound * np.eye(n), Y << xy_bound * np.eye(n)]
     prob = cp.Problem(cp.Minimize(g), cons)
-    prob.solve(solver=solver, verbose=verbose)
+    prob.solve(solver=solver, verbose=verbose, **(solver_opts or {}))
     if prob.status not in ("optimal", "optimal_inaccurate"):
         raise RuntimeError(f"LPV projection LMIs: solver status {prob.status}")
     gamma_min = float(g.value)
@@ -118,7 +122,7 @@ def solve_projection(vertices, B2, C2, D12, D21, *, eps: float = 1e-6, relax: fl
     # [X aI; aI Y] >= 0  <=>  Y - X^-1 >= (a^2 - 1) X^-1: keeps I - XY away from singular
     cons += [_sym(cpl) >> 0, X << t * np.eye(n), Y << t * np.eye(n)]
     prob2 = cp.Problem(cp.Minimize(t), cons)
-    prob2.solve(solver=solver, verbose=verbose)
+    prob2.solve(solver=solver, verbose=verbose, **(solver_opts or {}))
     status = prob2.status
     if status not in ("optimal", "optimal_inaccurate"):
         raise RuntimeError(f"LPV projection LMIs (conditioning step): solver status {status}")

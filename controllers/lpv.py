@@ -32,6 +32,7 @@ from plant.params import VehicleParams, ride_parameters
 
 from . import lmi
 from .artifact import DesignArtifact
+from .tuning import artifact_record, load_tuned, record_digest
 from .lpv_model import LpvPlant, LpvWeights, box_coordinates, box_vertices, lpv_generalized_plant
 
 DESIGN_VERSION = "lpv-2"
@@ -41,7 +42,10 @@ CONTROLLER_NAME = "lpv-hinf"
 # velocities stay below 0.3 m/s in the turn, two bumps and sine with dwell and have a 99th percentile of
 # 0.55 m/s in the ramp (peaks 1.37 m/s at the drop, where rho is clipped: there the real damper has *more*
 # authority than the model assumes).
-WEIGHTS = LpvWeights()
+THESIS_WEIGHTS = LpvWeights()
+#: the record of the shipped weight set (benchmarks/lpv_comfort.py --write), None before any comfort tuning
+TUNING: dict | None = load_tuned(CONTROLLER_NAME)
+WEIGHTS = LpvWeights(**TUNING["best"]["weights"]) if TUNING else THESIS_WEIGHTS
 # Why these numbers (tuned with benchmarks/tune_lpv.py on reduced 2- and 4-vertex designs, confirmed on the full
 # 16-vertex design; one set for all four scenarios).  gamma is set by channels the controller cannot change
 # (road -> W_k heave at rho ~ 0, where the dampers have no authority), so the roll weights are "free" below
@@ -63,6 +67,12 @@ WEIGHT_NOTES = {
     "noise_scale": "1 ((5.13)): 0.2 made the LMIs fail (Clarabel), 0.5 no better",
 }
 SCHEDULED = (0, 1, 2, 3)  # all four corners scheduled: 16 vertices
+#: Clarabel tolerances of the two LMI solves (default 1e-8): gamma is 1.1 gamma_min anyway and the certificate
+#: is checked afterwards (LMI eigenvalues, bounded-real lemma per vertex), so 1e-5 is enough and saves ~40 % of
+#: the synthesis time (2-vertex test: same gamma to 1e-4, same residuals).  Tried and dropped: one SDP for gamma
+#: and conditioning together (half the time, but its vertex controllers have poles the 1 ms ZOH cannot resolve:
+#: discrete frozen-rho spectral radius 1.03; a larger size weight fixes that at twice the gamma).
+LMI_SOLVER_OPTS = {"tol_gap_abs": 1e-5, "tol_gap_rel": 1e-5, "tol_feas": 1e-6}
 
 
 def _restrict(P: LpvPlant, scheduled: Sequence[int]) -> LpvPlant:
@@ -74,8 +84,12 @@ def _restrict(P: LpvPlant, scheduled: Sequence[int]) -> LpvPlant:
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeights = WEIGHTS,
                   scheduled: Sequence[int] = SCHEDULED) -> dict:
     """Everything the design depends on (for the artifact cache hash)."""
-    return {"controller": CONTROLLER_NAME, "version": DESIGN_VERSION, "params": ride_parameters(params),
-            "sample_time": sample_time, "weights": weights.as_dict(), "scheduled": list(scheduled)}
+    out = {"controller": CONTROLLER_NAME, "version": DESIGN_VERSION, "params": ride_parameters(params),
+           "sample_time": sample_time, "weights": weights.as_dict(), "scheduled": list(scheduled)}
+    out["lmi_solver_opts"] = LMI_SOLVER_OPTS
+    if TUNING is not None and weights == WEIGHTS:
+        out["tuning_record"] = record_digest(TUNING)
+    return out
 
 
 def _discretise(Ak, Bk, T):
@@ -102,7 +116,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeig
     P = _restrict(lpv_generalized_plant(params, weights), scheduled)
     verts_r = box_vertices(P.n_rho) * P.rho_max
     verts = [P.at(v) for v in verts_r]
-    sol = lmi.solve_projection(verts, P.B2, P.C2, P.D12, P.D21, solver=solver)
+    sol = lmi.solve_projection(verts, P.B2, P.C2, P.D12, P.D21, solver=solver, solver_opts=LMI_SOLVER_OPTS)
     M, N = lmi.coupling_factors(sol.X, sol.Y)
     Pcl = lmi.closed_loop_lyapunov(sol.X, sol.Y, M, N)
     Ks, rec_margin, brl = [], [], []
@@ -121,6 +135,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeig
         "n_vertices": len(verts), "n_states_plant": int(P.A0.shape[0]), "n_states_controller": int(Ak.shape[1]),
         "n_decision_variables": int(P.A0.shape[0] * (P.A0.shape[0] + 1) + 1),
         "gamma": sol.gamma, "gamma_min": sol.gamma_min, "solver": sol.solver, "status": sol.status,
+        "lmi_solver_opts": LMI_SOLVER_OPTS,
         "lmi_residuals": sol.residuals, "reconstruction_max_eig": max(rec_margin),
         "closed_loop_brl_max_eig": max(brl), "lmi_solve_time_s": sol.solve_time_s, "synthesis_time_s": synth,
         "y_scale": P.y_scale.tolist(), "u_scale": P.u_scale.tolist(), "sample_time": sample_time,
@@ -128,6 +143,8 @@ def design(params: VehicleParams, sample_time: float = 1e-3, *, weights: LpvWeig
         "c_nominal": params.c_nominal, "c_min": params.damper_c_min, "c_max": params.damper_c_max,
         "arb_force_max": params.arb_force_max,
     }
+    if TUNING is not None and weights == WEIGHTS:
+        info["tuning"] = artifact_record(TUNING)
     mats = {"Ak": Ak, "Bk": Bk, "Ck": Ck, "Dk": Dk, "Ad": Ad, "Bd": Bd, "X": sol.X, "Y": sol.Y,
             "vertices": verts_r}
     return DesignArtifact(CONTROLLER_NAME, mats, info)

@@ -66,6 +66,17 @@ Allocation (``weights["allocation"]``):
   (the Hamiltonian minimised over the dampers with the ARBs at their delivered force).  ``damper_boost`` g
   scales the damper request (g > 1 pushes the clipped law towards the on-off Skyhook-like limit).
 
+Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
+log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
+deflection, R damper, R ARB, R ARB warp, damper boost), 140 closed-loop evaluations of all ten built-in
+scenarios.  What it found (benchmarks/results/targets-lqr-ca.md, pareto-lqr-ca.png): the "qp" allocation is
+worth 5/18 vertical+roll pairs at or below the best baseline against 0/18 for CA1+CA2 with the same gains (3/18
+for the thesis-structure LQR); the W_e pitch target holds (<= 1.17); the worst vertical/roll ratio is 1.20
+(sine with dwell and ramp W_k, E road W_k), and no candidate the tuner evaluated has both >= 15/18 wins and a
+worst ratio <= 1.15: the wins come at the price of the worst case (13/18 wins with a worst ratio of 1.63).
+A heavy ARB warp penalty is what keeps the aggressive ARB path (R ARB 0.22) off its limits on one-sided bumps;
+without it the LQR saturates front against rear and two-bumps W_e roll is 6x the best baseline.
+
 Run time (1 ms)
 ---------------
 u = U w_m - K (x - X w_m); damper force request F_des,p = c^0 zdef,p' + g u_d,p (nominal part plus the LQR

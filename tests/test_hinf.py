@@ -10,8 +10,10 @@ import pytest
 
 from controllers import hinf
 from controllers.closed_loop import simulate_closed_loop
-from controllers.generalized_plant import (CONTROL_INPUTS, EXOGENOUS, MEAS_OUTPUTS, MEASURED, PERF_OUTPUTS,
-                                           dimensions, generalized_plant)
+from controllers.generalized_plant import (CONTROL_INPUTS, EXOGENOUS, MEAS_OUTPUTS, MEASURED, dimensions,
+                                           generalized_plant)
+
+PERF_OUTPUTS = hinf.WEIGHTS.perf_outputs()  # the shipped (tuned) weight set's performance outputs
 from controllers.passive import PassiveController
 from plant.params import load_params
 from plant.scenario import load_scenario
@@ -36,7 +38,7 @@ def artifact(params):
 
 
 def test_generalized_plant_dimensions_and_names(plant):
-    d = dimensions()
+    d = dimensions(hinf.WEIGHTS)
     assert plant.ninputs == d["nw"] + d["nu"] == len(EXOGENOUS) + len(CONTROL_INPUTS)
     assert plant.noutputs == d["nz"] + d["ny"] == len(PERF_OUTPUTS) + len(MEAS_OUTPUTS)
     assert d["nu"] == 6 and d["ny"] == 16
@@ -123,3 +125,23 @@ def test_short_nonlinear_two_bumps_run(artifact, params):
     passive = metrics(simulate_closed_loop(PassiveController(params), sc, params, active_arb=False, stop_time=3.0))
     assert ours["constraint"]["violations"] == 0
     assert ours["rms"]["roll_deg"] < passive["rms"]["roll_deg"]
+
+
+def test_shipped_weights_are_the_tuned_iso_ones(plant, artifact):
+    """Issue 11: the shipped H-inf design weights the heave acceleration with the Annex A W_k and the roll and
+    pitch accelerations with W_e (as outputs of the generalized plant), allocates with the "qp" allocation and
+    carries its tuning record."""
+    w = hinf.WEIGHTS
+    assert (w.heave_weighting, w.roll_acc_weighting, w.allocation) == ("iso", "iso", "qp") and w.pitch_acc_scale > 0
+    assert {"z_heave_acc", "z_roll_acc", "z_pitch_acc"} <= set(plant.output_labels)
+    rec = artifact.info["tuning"]
+    assert rec["evaluations"] >= rec["budget"] and rec["chosen"]["weights"]["allocation"] == "qp"
+
+
+def test_qp_commands_are_semi_active_on_random_measurements(artifact, params):
+    ctrl = hinf.HinfCaController(artifact, params)
+    rng = np.random.default_rng(3)
+    for _ in range(300):
+        u = ctrl.step(list(rng.normal(size=len(MEASUREMENTS)) * 0.3))
+        assert all(params.damper_c_min <= c <= params.damper_c_max for c in u[:4])
+        assert all(abs(f) <= params.arb_force_max for f in u[4:])
