@@ -163,7 +163,8 @@ def test_native_vehicle_gives_the_python_vehicle_outputs(scenario, controller, n
     assert relative_error(native, expected) <= TOLERANCE
     assert np.array_equal(native, expected)  # measured: bit for bit (same operation order, -ffp-contract=off)
     body = [VEHICLE_OUTPUTS.index(n) for n in ("heave", "roll", "pitch")]
-    assert np.abs(expected[:, body]).max() > 1e-3  # the car really moved (m, rad)
+    # the car really moved (m, rad): 1e-4, as the tuned LQR + CA holds the 180-degree turn's roll to 0.6 mrad
+    assert np.abs(expected[:, body]).max() > 1e-4
 
 
 def test_native_vehicle_parameters_stay_settable_and_agree(native_plant, python_loops):
