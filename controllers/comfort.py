@@ -1,9 +1,10 @@
 """The issue-11 comfort tuning problems: per designed controller, its base weight set and the scalars CMA-ES tunes.
 
-A problem is data (:class:`controllers.tuning.TuningProblem`); ``benchmarks/tune_comfort.py`` runs it and writes
-the chosen weight set to ``controllers/tuned/<controller>.json``, which the design module reads as its default
-weight set (one set for every scenario).  The training scenarios are the ten built-ins (the thesis cases and the
-ISO 8608 roads with their fixed seeds); validation cases live in :mod:`controllers.validation`.
+A problem is data (:class:`controllers.tuning.TuningProblem`); ``cosim tune`` (:mod:`cosim.study.tune`, on Dask)
+or ``benchmarks/tune_comfort.py`` (a process pool) runs it.  The chosen weight set, copied to
+``controllers/tuned/<controller>.json``, is the design module's default weight set (one set for every scenario).
+The training scenarios are the ten built-ins (the thesis cases and the ISO 8608 roads with their fixed seeds);
+the validation cases are :func:`controllers.evaluation.validation_scenarios` and the heavier car.
 """
 from __future__ import annotations
 

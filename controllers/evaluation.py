@@ -26,7 +26,7 @@ import math
 import os
 import time
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -260,37 +260,38 @@ def _run_task(task):
     return run_spec(spec, artifact)
 
 
-def evaluate_batch(specs: Sequence[dict], processes: int = 2) -> list[dict]:
-    """Evaluate candidate specs in process (``processes`` = 1) or with a pool of at most 2 processes.
+def evaluate_with(specs: Sequence[dict], mapper: Callable[[Callable, list], list]) -> list[dict]:
+    """Evaluate candidate specs with any ``mapper(function, items) -> results`` (a pool's map, a Dask client's).
 
     Two phases: every spec is designed once (synthesis and robust-stability grid, one task per spec), then every
-    (spec, scenario) run is one task, so two processes stay busy even for a batch of one candidate.
+    (spec, scenario) run is one task, so all workers stay busy even for a batch of one candidate.  The tasks are
+    plain data (spec dicts, design artifacts) and module-level functions, so they pickle to other processes.
     """
-    processes = max(1, min(int(processes), 2))
-    pool = None
-    if processes > 1:
-        import multiprocessing as mp
-
-        pool = mp.get_context("fork").Pool(processes, initializer=_single_thread_blas)
-    try:
-        mapper = pool.map if pool is not None else (lambda f, xs, chunksize=1: list(map(f, xs)))
-        designs = mapper(design_spec, list(specs), chunksize=1)
-        out = [{"design": rec, "runs": {}} for _, rec in designs]
-        tasks, owners = [], []
-        for i, (s, (art, rec)) in enumerate(zip(specs, designs)):
-            if "failed" in rec:
-                continue
-            for entry in s.get("scenarios", TRAINING_SCENARIOS):
-                tasks.append(({**s, "scenarios": [entry]}, art))
-                owners.append(i)
-        parts = mapper(_run_task, tasks, chunksize=1)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    designs = mapper(design_spec, list(specs))
+    out = [{"design": rec, "runs": {}} for _, rec in designs]
+    tasks, owners = [], []
+    for i, (s, (art, rec)) in enumerate(zip(specs, designs)):
+        if "failed" in rec:
+            continue
+        for entry in s.get("scenarios", TRAINING_SCENARIOS):
+            tasks.append(({**s, "scenarios": [entry]}, art))
+            owners.append(i)
+    parts = mapper(_run_task, tasks)
     for i, part in zip(owners, parts):
         out[i]["runs"].update(part)
     return out
+
+
+def evaluate_batch(specs: Sequence[dict], processes: int = 2) -> list[dict]:
+    """Evaluate candidate specs in process (``processes`` = 1) or with a pool of at most 2 processes
+    (:func:`evaluate_with` on the pool's ``map``)."""
+    processes = max(1, min(int(processes), 2))
+    if processes == 1:
+        return evaluate_with(specs, lambda f, xs: list(map(f, xs)))
+    import multiprocessing as mp
+
+    with mp.get_context("fork").Pool(processes, initializer=_single_thread_blas) as pool:
+        return evaluate_with(specs, lambda f, xs: pool.map(f, xs, chunksize=1))
 
 
 def _single_thread_blas() -> None:
@@ -317,9 +318,11 @@ def _reference_key(scenarios: Iterable, car: dict | None) -> str:
 
 
 def reference(scenarios: Sequence = TRAINING_SCENARIOS, car: dict | None = None, *,
-              cache_dir: str | Path | None = "build/comfort", processes: int = 2) -> dict:
+              cache_dir: str | Path | None = "build/comfort", processes: int = 2,
+              evaluate: Callable[[list[dict]], list[dict]] | None = None) -> dict:
     """Metrics of the passive car and of the four baselines on ``scenarios`` (cached by content).
 
+    ``evaluate(specs) -> results`` runs the specs (default :func:`evaluate_batch` with ``processes``).
     Returns ``{controller: {scenario: metrics}}`` for ``passive`` and :data:`BASELINE_NAMES`.
     """
     path = None
@@ -329,7 +332,7 @@ def reference(scenarios: Sequence = TRAINING_SCENARIOS, car: dict | None = None,
             return json.loads(path.read_text())
     names = ("passive",) + BASELINE_NAMES
     specs = [{"controller": n, "scenarios": list(scenarios), "params": car or {}} for n in names]
-    results = evaluate_batch(specs, processes)
+    results = evaluate(specs) if evaluate is not None else evaluate_batch(specs, processes)
     out = {n: r["runs"] for n, r in zip(names, results)}
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -351,4 +354,4 @@ def excited(ref: dict, scenario: str, key: str) -> bool:
 __all__ = ["TRAINING_SCENARIOS", "BASELINE_NAMES", "DESIGNED_NAMES", "ISO_KEYS", "EXCITED", "scenario_of",
            "scenario_name", "design_candidate", "make_law", "command_violations", "run_metrics", "design_spec",
            "run_spec", "evaluate_spec",
-           "evaluate_batch", "reference", "best_baseline", "excited"]
+           "evaluate_with", "evaluate_batch", "reference", "best_baseline", "excited"]

@@ -1,4 +1,4 @@
-"""The ``cosim`` command line: list, build, run, export-ssp, compare, sweep, metrics, validate.
+"""The ``cosim`` command line: list, build, run, export-ssp, compare, sweep, tune, metrics, synthesize, validate.
 
 Subcommands mirror the functions they call (FMPy habit).  Bad input — unknown names, bad values, missing
 files — prints one line ``cosim: error: ...`` and exits with 2, never a traceback.  A simulation that stops on
@@ -290,6 +290,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return run_sweep(args)
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    """Tune a MIMO controller's weight set by closed-loop simulation (``cosim.study.tune``)."""
+    from .study.tune import tune_controller
+
+    tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
+                    popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
+                    scheduler=args.scheduler)
+    return 0
+
+
 def _design_summaries(controllers: Sequence[str]) -> dict[str, dict]:
     """Synthesis summary and robust-stability grid of each designed controller in the comparison."""
     from controllers.catalogue import designed
@@ -521,6 +531,24 @@ def make_parser() -> argparse.ArgumentParser:
 
     add_sweep_arguments(p, _positive_float)
     p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("tune", help="tune a MIMO controller's weight set for ISO 2631 comfort by closed-loop "
+                                    "simulation (CMA-ES on Dask), to OUT/tuning.json, convergence.png, artifact")
+    p.add_argument("--controller", required=True,
+                   help="designed controller with a tuning problem (controllers/comfort.py: lqr-ca, hinf-ca)")
+    p.add_argument("--scenario", action="append",
+                   help="training scenario, built-in name or file (repeatable; default: the ten built-ins)")
+    p.add_argument("--budget", type=int, default=140, help="candidate evaluations (default 140)")
+    p.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default 10)")
+    p.add_argument("--sigma0", type=float, default=0.25,
+                   help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
+    p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None,
+                       help="worker processes of a local Dask cluster (default: the machine's cores)")
+    where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--out", required=True, help="output folder (an existing tuning state there is resumed)")
+    p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("metrics", help="metrics of a result CSV with the standard columns, as JSON")
     p.add_argument("file", help="result.csv")

@@ -1,0 +1,216 @@
+"""``cosim tune``: one weight set of a MIMO controller tuned for ISO 2631-1 comfort by closed-loop simulation.
+
+CMA-ES (:func:`controllers.tuning.tune`, the ``cma`` library) searches the log-scaled weight scalars of
+:mod:`controllers.comfort` (about ten per controller).  Each candidate is designed once (synthesis plus the
+±20 % sprung-mass / Ixx / Iyy stability grid), then run on every training scenario on the in-process
+nonlinear car; the objective is the mean ratio of its W_k vertical, W_e roll and W_e pitch accelerations to
+the best of the four semi-active baselines on the same scenario, with hard penalties for an unstable grid
+point, a failed synthesis, a command outside the actuator limits, a bump-stop contact and FMVSS 126
+(:func:`controllers.tuning.objective`).  One weight set for all scenarios, as in the thesis.
+
+The designs and runs are tasks on a Dask cluster (a local one of ``workers`` processes, or an existing
+scheduler), two phases per generation: all designs, then all (candidate, scenario) runs.
+
+Everything is written to the output folder::
+
+    OUT/tune-state.json        optimiser state and every candidate, after each generation (resumed on rerun)
+    OUT/reference-<key>.json   passive car and baselines on the training scenarios (cache)
+    OUT/tuning.json            the tuning record without the candidate list; copy it to
+                               controllers/tuned/<controller>.json to make it the shipped weight set
+    OUT/convergence.png        score per generation, best so far, CMA-ES step size
+    OUT/<controller>-tuned.npz design artifact of the chosen weights, the tuning record in its JSON
+"""
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Callable, Sequence
+
+from cosim.master.errors import ConfigurationError
+
+__all__ = ["tune_controller", "training_scenarios", "dask_mapper", "STATE_NAME", "RECORD_NAME",
+           "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE"]
+
+STATE_NAME = "tune-state.json"
+RECORD_NAME = "tuning.json"
+FIGURE_NAME = "convergence.png"
+#: limits of the search size (a typo must not start a week-long run)
+MAX_BUDGET = 20_000
+MAX_POPSIZE = 500
+
+
+def training_scenarios(entries: Sequence[str] | None) -> list:
+    """The training scenarios: built-in names or scenario files (default: the ten built-ins).
+
+    Parameters
+    ----------
+    entries
+        Built-in scenario names or paths of scenario TOML files; None for
+        :data:`controllers.evaluation.TRAINING_SCENARIOS`.
+
+    Returns
+    -------
+    list
+        Names (built-ins) and ``{"name", "toml"}`` dicts (files), as the evaluation functions take them.
+
+    Raises
+    ------
+    ConfigurationError
+        Two scenarios share a name.
+    plant.scenario.ScenarioError
+        An unknown name or an invalid file (its message names the file and the key).
+    """
+    from controllers.evaluation import TRAINING_SCENARIOS
+    from plant.scenario import parse_scenario
+    from plant.scenarios import builtin_scenarios, scenario_path
+
+    if not entries:
+        return list(TRAINING_SCENARIOS)
+    out: list = []
+    for entry in entries:
+        path = scenario_path(entry)  # raises the standard "unknown scenario" / "no such file" error
+        text = path.read_text(encoding="utf-8")
+        sc = parse_scenario(text, source=str(path))  # an invalid file fails here, naming the key
+        out.append(entry if entry in builtin_scenarios() else {"name": sc.name, "toml": text})
+    names = [e if isinstance(e, str) else e["name"] for e in out]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise ConfigurationError(f"--scenario: the scenario name {dup[0]!r} is given twice")
+    return out
+
+
+def dask_mapper(client) -> Callable[[Callable, list], list]:
+    """``mapper(function, items) -> results`` on a Dask client (for :func:`controllers.evaluation.evaluate_with`).
+
+    Each item is one task (``pure=False``: a candidate evaluated twice is run twice, never served from the
+    results of another generation).
+    """
+    def mapper(function: Callable, items: list) -> list:
+        if not items:
+            return []
+        return client.gather(client.map(function, items, pure=False))
+    return mapper
+
+
+def _progress(total: int, initial: int):
+    from tqdm import tqdm
+
+    return tqdm(total=total, initial=initial, unit="candidate", desc="tune", file=sys.stderr, mininterval=0.5,
+                dynamic_ncols=True)
+
+
+def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str] | None = None,
+                    budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
+                    workers: int | None = None, scheduler: str | None = None,
+                    log: Callable[[str], None] | None = None) -> dict:
+    """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
+
+    Parameters
+    ----------
+    controller
+        A tunable designed controller (a key of :data:`controllers.comfort.PROBLEMS`).
+    out
+        Output folder (created); an existing ``tune-state.json`` of the same problem is resumed.
+    scenarios
+        Training scenarios (built-in names or files); default the ten built-ins.
+    budget
+        Candidate evaluations in total (whole generations: the last may go past it).
+    popsize, sigma0, seed
+        CMA-ES population, initial step (fraction of each parameter's range) and seed.
+    workers
+        Worker processes of a local Dask cluster (default: the machine's cores).
+    scheduler
+        Address of an existing Dask scheduler instead of a local cluster (``tcp://host:8786``).
+    log
+        Receives one line per generation (default: stderr).
+
+    Returns
+    -------
+    dict
+        The tuning record (:func:`controllers.tuning.summary`), also written to ``OUT/tuning.json``.
+
+    Raises
+    ------
+    ConfigurationError
+        Bad options, or ``OUT`` holds the state of another tuning problem.
+    """
+    import os
+
+    from controllers import comfort, tuning
+    from controllers.evaluation import design_candidate, evaluate_with, reference
+    from plant.params import load_params
+
+    from .sweep.engine import local_client, remote_client
+
+    if controller not in comfort.PROBLEMS:
+        raise ConfigurationError(f"--controller: {controller!r} has no tuning problem; tunable: "
+                                 f"{', '.join(sorted(comfort.PROBLEMS))}")
+    if not 1 <= budget <= MAX_BUDGET:
+        raise ConfigurationError(f"--budget: {budget} is outside 1..{MAX_BUDGET}")
+    if not 2 <= popsize <= MAX_POPSIZE:
+        raise ConfigurationError(f"--popsize: {popsize} is outside 2..{MAX_POPSIZE}")
+    if not 0.0 < sigma0 <= 1.0:
+        raise ConfigurationError(f"--sigma0: {sigma0} is outside (0, 1] (a fraction of each parameter's range)")
+    if workers is not None and workers < 1:
+        raise ConfigurationError(f"--workers: {workers} is below 1")
+    entries = training_scenarios(scenarios)
+    names = [e if isinstance(e, str) else e["name"] for e in entries]
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigurationError(f"--out: {out} exists and is not a folder")
+    state_file = out / STATE_NAME
+    previous = None
+    if state_file.is_file():
+        try:
+            previous = json.loads(state_file.read_text(encoding="utf-8"))["record"]
+        except (ValueError, KeyError) as exc:
+            raise ConfigurationError(f"{state_file}: not a tuning state ({exc}); remove it or use another --out")
+    log = log or (lambda line: print(line, file=sys.stderr, flush=True))
+    problem = comfort.problem(controller, {}, entries)  # the reference joins below; the fingerprint omits it
+    if previous is not None and previous.get("fingerprint") != problem.fingerprint():
+        raise ConfigurationError(f"{state_file} holds the tuning of another problem (controller, scenarios "
+                                 f"or parameters differ); use another --out")
+
+    with ExitStack() as stack:
+        out.mkdir(parents=True, exist_ok=True)
+        if scheduler is not None:
+            client = stack.enter_context(remote_client(scheduler))
+            where = f"the Dask cluster at {scheduler}"
+        else:
+            n = workers or os.cpu_count() or 1
+            scratch = out / ".dask-scratch"
+            stack.callback(shutil.rmtree, scratch, True)
+            client = stack.enter_context(local_client(n, scratch=scratch))
+            where = f"a local Dask cluster of {n} worker process{'es' if n > 1 else ''}"
+        mapper = dask_mapper(client)
+
+        def evaluate(specs: list[dict]) -> list[dict]:
+            return evaluate_with(specs, mapper)
+
+        log(f"tune {controller}: {len(names)} training scenario(s), budget {budget}, population {popsize}, "
+            f"on {where} -> {out}")
+        problem.reference = reference(entries, cache_dir=out, evaluate=evaluate)
+        done = int(previous["evaluations"]) if previous else 0
+        bar = stack.enter_context(_progress(max(budget, done), min(done, budget)))
+
+        def counted(specs: list[dict]) -> list[dict]:
+            results = evaluate(specs)
+            bar.update(len(specs))
+            return results
+
+        record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0, seed=seed,
+                             state_file=state_file, log=lambda line: bar.write(line, file=sys.stderr))
+    summary = tuning.summary(record)
+    (out / RECORD_NAME).write_text(json.dumps(summary, indent=1, default=float) + "\n", encoding="utf-8")
+    tuning.plot_convergence(record, out / FIGURE_NAME)
+    artifact, _ = design_candidate(controller, record["best"]["weights"], load_params())
+    artifact.info["tuning"] = tuning.artifact_record(summary)
+    artifact.save(out / f"{controller}-tuned.npz")
+    best = record["best"]["breakdown"]
+    log(f"tune {controller}: best score {record['best']['score']:.4f} after {record['evaluations']} evaluations "
+        f"({record['wall_time_s'] / 60:.1f} min): {best.get('wins')}/{best.get('pairs')} W_k / W_e roll pairs at "
+        f"or below the best baseline, worst ratio {best.get('worst_ratio', float('nan')):.3f} -> {out}")
+    return summary
