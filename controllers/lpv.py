@@ -16,6 +16,25 @@ Run time (every sample)
     differs from discretising the interpolated controller by O(T^2) terms, checked by the discrete frozen-rho
     stability grid in :func:`verify`.  Outputs: c_cmd = clip(c^0 + c_u, c_min, c_max) directly (the semi-active
     constraint is in the model, no control allocation) and the saturated ARB forces.
+
+Beyond the box (issue 11, ``LpvWeights.out_of_box = "force"``, the shipped choice)
+    For |zdef'_p| > rho_max the coefficient deviation is scaled so that its force saturates at the box edge:
+    c = clip(c^0 + c_u clip(zdef') / zdef', c_min, c_max).  The damper force is then c^0 zdef' + c_u rho with
+    rho = clip(zdef') in the box, i.e. the car is exactly the LPV model along the parameter trajectory
+    rho(t) = clip(zdef'(t)) - and the quadratic certificate holds for any rho(t) in the box, however fast - so
+    gamma is certified for every deflection velocity, not only inside +-rho_max (up to the [c_min, c_max]
+    clip, which applies inside the box as well).  As |zdef'| grows the command tends to the passive c^0: on the
+    ramp drop (1.4 m/s) and the E road the damper is never stiffer or softer than the box edge allows.  A
+    +-1.5 m/s box was tried (controllers/tuned/lpv-hinf.json, ``variants_tried``): the same gamma to 1e-6 (the
+    damper scheduling does not set gamma), a 21 min synthesis on the loaded machine, and a worse car.
+    ``"clip"`` is the thesis-structure law (rho clipped for the interpolation only).
+
+ISO weights (issue 11): ``roll_acc_weighting = "we1"`` and ``pitch_acc_size`` put a first-order W_e on the roll /
+pitch acceleration (W_k is the thesis's (5.11)); every extra state grows the LMIs, so the weights are low order.
+Both were tried and not kept: the shipped set is the thesis one with the force-saturated out-of-box law (the best
+training score of the five variants evaluated, each a full synthesis; see ``variants_tried``).  The LPV damper
+channel is structural: at rho = 0 the dampers have no authority, the road -> W_k heave channel there sets gamma,
+and the controller gains nothing by using the dampers elsewhere (W_k equals passive on every road).
 """
 from __future__ import annotations
 
@@ -67,12 +86,14 @@ WEIGHT_NOTES = {
     "noise_scale": "1 ((5.13)): 0.2 made the LMIs fail (Clarabel), 0.5 no better",
 }
 SCHEDULED = (0, 1, 2, 3)  # all four corners scheduled: 16 vertices
-#: Clarabel tolerances of the two LMI solves (default 1e-8): gamma is 1.1 gamma_min anyway and the certificate
-#: is checked afterwards (LMI eigenvalues, bounded-real lemma per vertex), so 1e-5 is enough and saves ~40 % of
-#: the synthesis time (2-vertex test: same gamma to 1e-4, same residuals).  Tried and dropped: one SDP for gamma
-#: and conditioning together (half the time, but its vertex controllers have poles the 1 ms ZOH cannot resolve:
-#: discrete frozen-rho spectral radius 1.03; a larger size weight fixes that at twice the gamma).
-LMI_SOLVER_OPTS = {"tol_gap_abs": 1e-5, "tol_gap_rel": 1e-5, "tol_feas": 1e-6}
+#: Clarabel options of the two LMI solves; {} = its defaults (1e-8 tolerances), kept.  Tried (issue 11):
+#: 1e-5 tolerances save ~40 % of the synthesis time at the same gamma (21.141) and certificate, but the
+#: slightly different (X, Y) give a different controller on the nonlinear car (training score 132 with a
+#: two-bumps bump-stop contact, against 24 with the default tolerances): the certificate does not pin the
+#: nonlinear performance down.  Also tried and dropped: one SDP for gamma and conditioning together (half the
+#: time, but its vertex controllers have poles the 1 ms ZOH cannot resolve: discrete frozen-rho spectral
+#: radius 1.03; a larger size weight fixes that at twice the gamma).
+LMI_SOLVER_OPTS: dict = {}
 
 
 def _restrict(P: LpvPlant, scheduled: Sequence[int]) -> LpvPlant:
@@ -86,7 +107,8 @@ def design_inputs(params: VehicleParams, sample_time: float = 1e-3, *, weights: 
     """Everything the design depends on (for the artifact cache hash)."""
     out = {"controller": CONTROLLER_NAME, "version": DESIGN_VERSION, "params": ride_parameters(params),
            "sample_time": sample_time, "weights": weights.as_dict(), "scheduled": list(scheduled)}
-    out["lmi_solver_opts"] = LMI_SOLVER_OPTS
+    if LMI_SOLVER_OPTS:
+        out["lmi_solver_opts"] = LMI_SOLVER_OPTS
     if TUNING is not None and weights == WEIGHTS:
         out["tuning_record"] = record_digest(TUNING)
     return out

@@ -117,3 +117,40 @@ def test_short_nonlinear_run(artifact, params):
     # the reduced design (one scheduled corner) still rolls less than the passive car on the left bump
     assert np.sqrt(np.mean(r["roll"] ** 2)) < np.sqrt(np.mean(passive["roll"] ** 2))
     assert np.abs(r["roll"]).max() < np.abs(passive["roll"]).max()
+
+
+def test_beyond_the_box_the_damper_deviation_force_is_the_box_edge_force(artifact, params):
+    """out_of_box = "force" (issue 11): for |zdef'| > rho_max the command is c = c^0 + c_u rho_max / |zdef'|, so
+    the deviation force (c - c^0) zdef' equals the one at the box edge and the loop is the certified LPV system
+    at rho = clip(zdef'); as |zdef'| grows the damper tends to the passive c^0."""
+    assert lpv.LpvWeights(**artifact.info["weights"]).out_of_box == "force"
+    rho_max = artifact.info["rho_max"]
+    rng = np.random.default_rng(7)
+    base = list(rng.normal(size=20) * 0.01)
+    checked = 0
+    for v in (1.5 * rho_max, 3.0 * rho_max, 10.0 * rho_max):
+        for sign in (1.0, -1.0):
+            edge, beyond = list(base), list(base)
+            edge[14], beyond[14] = sign * rho_max, sign * v  # corner fl: the scheduled one
+            ce = lpv.LpvHinfController(artifact, params).step(edge)[0]
+            cb = lpv.LpvHinfController(artifact, params).step(beyond)[0]
+            c0 = params.c_nominal
+            if params.damper_c_min < ce < params.damper_c_max:  # (the [c_min, c_max] clip is the same inside)
+                assert (cb - c0) * v == pytest.approx((ce - c0) * rho_max, rel=1e-12, abs=1e-9)
+                assert abs(cb - c0) <= abs(ce - c0) * rho_max / v * (1 + 1e-12) + 1e-9
+                checked += 1
+    assert checked >= 3  # the edge command was inside [c_min, c_max] often enough to test the law
+
+
+def test_shipped_design_certifies_gamma_over_its_box(params, tmp_path):
+    """The shipped 16-vertex design: LMI residuals and every vertex's bounded-real LMI negative (gamma certified
+    over the whole box for arbitrarily fast rho), the out-of-box law and its selection record."""
+    from controllers.registry import synthesize
+    art, path, cached = synthesize("lpv-hinf", params, tmp_path)
+    assert cached and path.parent.name == "designs"
+    info = art.info
+    assert info["n_vertices"] == 16 and info["lmi_residuals"]["max_eig_lmi_X"] < 0
+    assert info["lmi_residuals"]["max_eig_lmi_Y"] < 0 and info["lmi_residuals"]["min_eig_coupling"] > 0
+    assert info["closed_loop_brl_max_eig"] < 0 and info["reconstruction_max_eig"] < 0
+    assert info["weights"]["out_of_box"] == "force"
+    assert info["tuning"]["evaluations"] >= 1 and info["tuning"]["chosen"]["score"] < 100

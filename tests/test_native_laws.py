@@ -85,3 +85,35 @@ def test_generated_law_gives_the_python_commands(case, tmp_path):
         assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12, scenario
         # the law really switches: some damper commands at the bounds, the semi-active constraint kept
         assert np.all((got[:, :4] >= p.damper_c_min) & (got[:, :4] <= p.damper_c_max))
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_generated_lpv_law_gives_the_python_commands_beyond_the_scheduling_box(tmp_path):
+    """The shipped LPV-H-inf design on the ramp, whose drop drives the deflection velocities past rho_max: the C
+    law's out-of-box branch (c = c^0 + c_u rho_max / |v|) agrees with the Python law (the FMU equivalence test's
+    sequences stay inside the box)."""
+    from controllers import lpv
+    from controllers.registry import synthesize
+
+    p = load_params()
+    art = synthesize("lpv-hinf", p, tmp_path / "cache")[0]
+    law = generate_law("lpv-hinf", p, art)
+    (tmp_path / "law.h").write_text(law.header.replace("{guid}", "test"))
+    (tmp_path / "law.c").write_text(law.source)
+    (tmp_path / "driver.c").write_text(DRIVER)
+    exe = tmp_path / "driver"
+    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(tmp_path),
+                    str(tmp_path / "law.c"), str(tmp_path / "driver.c"), "-o", str(exe)], check=True)
+    run = simulate_closed_loop(lpv.LpvHinfController(art, p), ev.scenario_of("ramp"), p)
+    meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
+    beyond = np.abs(meas[:, 14:18]) > art.info["rho_max"]
+    assert np.count_nonzero(beyond) >= 20  # the out-of-box branch is really taken
+    python_law = lpv.LpvHinfController(art, p)
+    expected = np.array([python_law.step(m) for m in meas])
+    text = "\n".join(" ".join(repr(float(x)) for x in row) for row in meas)
+    out = subprocess.run([str(exe), repr(p.damper_c_min), repr(p.damper_c_max), repr(p.arb_force_max)],
+                         input=text, capture_output=True, text=True, check=True).stdout
+    got = np.array([[float(x) for x in line.split()] for line in out.strip().splitlines()])
+    scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
+    # the LPV law is conditioned at ~1e-12 (tests/test_native_fmu.py, LPV_TOLERANCE)
+    assert float(np.max(np.abs(got - expected) / scale)) <= 1e-11
