@@ -236,6 +236,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
     from .master.extraction import ExtractedFmus
     from .master.results import to_json, write_json
+    from .study.designs import design_note, design_summaries
     from .study.outputs import prepare_output_folder, run_folder
     from .study.record import RunRecord
     from .study.report import comparison_json, write_comparison_report
@@ -269,12 +270,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     if stop.requested:  # the runs so far are on disk; no comparison of an unfinished set
         return _stopped(stop, out)
     out.mkdir(parents=True, exist_ok=True)
-    designs = _design_summaries(controllers)
+    designs = design_summaries(controllers, DEFAULT_CACHE_DIR)
     summary = comparison_json(records)
     summary["designs"] = designs
     write_json(out / "comparison.json", summary)
     (out / "readme_table.md").write_text(table_from_comparison(to_json(summary)))
-    notes = [f"Run failed (partial): {f}" for f in failed] + [_design_note(n, d) for n, d in designs.items()]
+    notes = [f"Run failed (partial): {f}" for f in failed] + [design_note(n, d) for n, d in designs.items()]
     report = write_comparison_report(records, out, notes=notes)
     print(f"report: {report}")
     if failed:
@@ -292,42 +293,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def cmd_tune(args: argparse.Namespace) -> int:
     """Tune a MIMO controller's weight set by closed-loop simulation (``cosim.study.tune``)."""
-    from .study.tune import tune_controller
+    from .study.tune import run_tune
 
-    tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
-                    popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
-                    scheduler=args.scheduler)
-    return 0
-
-
-def _design_summaries(controllers: Sequence[str]) -> dict[str, dict]:
-    """Synthesis summary and robust-stability grid of each designed controller in the comparison."""
-    from controllers.catalogue import designed
-    from controllers.registry import design_module, robust_stability_grid, synthesize
-    from plant.params import load_params
-
-    p = load_params()
-    out = {}
-    for name in controllers:
-        if name not in designed():
-            continue
-        artifact, path, _ = synthesize(name, p, DEFAULT_CACHE_DIR)
-        summary = design_module(name).summary(artifact)
-        grid = robust_stability_grid(name, artifact, p)
-        out[name] = {"gamma": summary.get("gamma"), "synthesis_time_s": summary.get("synthesis_time_s"),
-                     "status": summary.get("status"), "artifact": path.name,
-                     "robust_stable_points": sum(r["stable"] for r in grid), "robust_points": len(grid),
-                     "robust_worst_pole": max(r["worst_pole"] for r in grid)}
-    return out
-
-
-def _design_note(name: str, d: dict) -> str:
-    gamma = f"gamma = {d['gamma']:.4g}, " if isinstance(d.get("gamma"), (int, float)) else ""
-    t = d.get("synthesis_time_s")
-    return (f"Design `{name}`: {gamma}synthesis {t:.2f} s" if isinstance(t, (int, float)) else f"Design `{name}`: ") + (
-        f", status {d.get('status')}; linear closed loop stable at {d['robust_stable_points']}/{d['robust_points']} "
-        f"points of the sprung mass / Ixx / Iyy +-20 % grid (worst pole real part {d['robust_worst_pole']:.3g})"
-        f"; artifact {d['artifact']}.")
+    return run_tune(args)
 
 
 def _builtin_names() -> list[str]:
@@ -534,20 +502,9 @@ def make_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("tune", help="tune a MIMO controller's weight set for ISO 2631 comfort by closed-loop "
                                     "simulation (CMA-ES on Dask), to OUT/tuning.json, convergence.png, artifact")
-    p.add_argument("--controller", required=True,
-                   help="designed controller with a tuning problem (controllers/comfort.py: lqr-ca, hinf-ca)")
-    p.add_argument("--scenario", action="append",
-                   help="training scenario, built-in name or file (repeatable; default: the ten built-ins)")
-    p.add_argument("--budget", type=int, default=140, help="candidate evaluations (default 140)")
-    p.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default 10)")
-    p.add_argument("--sigma0", type=float, default=0.25,
-                   help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
-    p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None,
-                       help="worker processes of a local Dask cluster (default: the machine's cores)")
-    where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
-    p.add_argument("--out", required=True, help="output folder (an existing tuning state there is resumed)")
+    from .study.tune import add_arguments as add_tune_arguments
+
+    add_tune_arguments(p)
     p.set_defaults(func=cmd_tune)
 
     p = sub.add_parser("metrics", help="metrics of a result CSV with the standard columns, as JSON")

@@ -22,6 +22,7 @@ Everything is written to the output folder::
 """
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 import sys
@@ -31,8 +32,8 @@ from typing import Callable, Sequence
 
 from cosim.master.errors import ConfigurationError
 
-__all__ = ["tune_controller", "training_scenarios", "dask_mapper", "STATE_NAME", "RECORD_NAME",
-           "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE"]
+__all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
+           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -93,6 +94,32 @@ def dask_mapper(client) -> Callable[[Callable, list], list]:
             return []
         return client.gather(client.map(function, items, pure=False))
     return mapper
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``cosim tune`` (the CLI parser's subcommand)."""
+    p.add_argument("--controller", required=True,
+                   help="designed controller with a tuning problem (controllers/comfort.py: lqr-ca, hinf-ca)")
+    p.add_argument("--scenario", action="append",
+                   help="training scenario, built-in name or file (repeatable; default: the ten built-ins)")
+    p.add_argument("--budget", type=int, default=140, help="candidate evaluations (default 140)")
+    p.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default 10)")
+    p.add_argument("--sigma0", type=float, default=0.25,
+                   help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
+    p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None,
+                       help="worker processes of a local Dask cluster (default: the machine's cores)")
+    where.add_argument("--scheduler", default=None, help="address of an existing Dask scheduler")
+    p.add_argument("--out", required=True, help="output folder (an existing tuning state there is resumed)")
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    """Run ``cosim tune`` with parsed ``args`` (:func:`add_arguments`); returns the exit code."""
+    tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
+                    popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
+                    scheduler=args.scheduler)
+    return 0
 
 
 def _progress(total: int, initial: int):
