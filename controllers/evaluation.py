@@ -36,6 +36,7 @@ from plant.signals import per_corner
 
 from . import catalogue
 from .closed_loop import simulate_closed_loop
+from .tuning import EXCITED, ISO_KEYS
 
 #: the ten built-in scenarios (training set of the comfort tuning)
 TRAINING_SCENARIOS: tuple[str, ...] = (
@@ -44,9 +45,6 @@ TRAINING_SCENARIOS: tuple[str, ...] = (
 )
 BASELINE_NAMES: tuple[str, ...] = tuple(catalogue.baselines())
 DESIGNED_NAMES: tuple[str, ...] = tuple(catalogue.designed())
-ISO_KEYS: tuple[str, ...] = ("vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2")
-#: a (scenario, metric) pair counts where the passive car's value reaches this (issue 11)
-EXCITED = 1e-3
 
 
 def _cosim():
@@ -170,17 +168,16 @@ def make_law(controller: str, artifact, params: VehicleParams):
 # one run
 # ---------------------------------------------------------------------------------------------------------
 def command_violations(result: np.ndarray, p: VehicleParams, tol: float = 1e-9) -> int:
-    """Samples whose *commands* leave the actuator limits (c outside [c_min, c_max], |F_arb| > F_max).
+    """Samples whose *commands* leave the actuator limits (c outside [c_min, c_max], |F_arb| > F_max, or not finite).
 
-    A semi-active damper command is a coefficient, so inside [c_min, c_max] (c_min >= 0) it is dissipative by
-    construction: the semi-active constraint (5.1) holds for every command in range.
+    :func:`cosim.study.metrics.command_violations` without its ARB rate check: the tuning's hard penalty counts
+    commands outside the limits, not commands faster than the ARB actuator's 20 kN/s (which the actuator model
+    itself limits).  A damper command is a coefficient, so inside [c_min, c_max] (c_min >= 0) it is dissipative
+    by construction: the semi-active constraint (5.1) holds for every command in range.
     """
-    c = np.column_stack([result[n] for n in per_corner("c_cmd")])
-    f = np.column_stack([result["arb_cmd_front"], result["arb_cmd_rear"]])
-    bad = ((c < p.damper_c_min - tol * p.damper_c_max) | (c > p.damper_c_max * (1 + tol))).any(axis=1)
-    bad |= (np.abs(f) > p.arb_force_max * (1 + tol)).any(axis=1)
-    bad |= ~np.isfinite(c).all(axis=1) | ~np.isfinite(f).all(axis=1)
-    return int(np.count_nonzero(bad))
+    from cosim.study.metrics import command_violations as count
+
+    return int(count(result, p.damper_c_min, p.damper_c_max, p.arb_force_max, rel_tol=tol)["violations"])
 
 
 def run_metrics(law, scenario: Scenario, car: VehicleParams, *, controller: str,

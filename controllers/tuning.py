@@ -43,10 +43,12 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from . import catalogue
+
 #: ISO 2631 keys of the metrics and which of them the targets count as "comfort" pairs
 VERTICAL, ROLL, PITCH = "vertical_acc_wk_m_s2", "roll_acc_we_rad_s2", "pitch_acc_we_rad_s2"
 ISO_KEYS = (VERTICAL, ROLL, PITCH)
-BASELINES = ("skyhook", "groundhook", "add", "sh-add")
+BASELINES: tuple[str, ...] = tuple(catalogue.baselines())  # the reference of every ratio
 EXCITED = 1e-3            # a pair counts where the passive car's value reaches this
 TARGET_WORST = 1.15       # W_k vertical and W_e roll never above this ratio to the best baseline
 TARGET_PITCH = 1.20       # W_e pitch never above this ratio
