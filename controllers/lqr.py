@@ -69,7 +69,7 @@ Allocation (``weights["allocation"]``):
 Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
 log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
 deflection, R damper, R ARB, R ARB warp, damper boost), 140 closed-loop evaluations of all ten built-in
-scenarios.  What it found (benchmarks/results/targets-lqr-ca.md, pareto-lqr-ca.png): the "qp" allocation is
+scenarios.  What it found (benchmarks/results/targets.md, targets-lqr-ca.md, pareto-lqr-ca.png): the "qp" allocation is
 worth 5/18 vertical+roll pairs at or below the best baseline against 0/18 for CA1+CA2 with the same gains (3/18
 for the thesis-structure LQR); the W_e pitch target holds (<= 1.17); the worst vertical/roll ratio is 1.20
 (sine with dwell and ramp W_k, E road W_k), and no candidate the tuner evaluated has both >= 15/18 wins and a
