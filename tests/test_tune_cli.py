@@ -6,7 +6,6 @@ command: two worker processes, a short budget on one training scenario.
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -27,9 +26,7 @@ def _tune(out: Path, *args: str, timeout: float = 600) -> subprocess.CompletedPr
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
-@pytest.fixture(scope="module")
-def tuned(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("tune") / "lqr"
+def _first_tuning(out: Path) -> Path:
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--budget", "2", "--popsize", "2",
                  "--workers", "2")
     assert done.returncode == 0, done.stderr
@@ -37,7 +34,9 @@ def tuned(tmp_path_factory) -> Path:
     return out
 
 
-def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weights(tuned):
+def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weights_and_resumes(tmp_path):
+    """One short tuning (2 candidates, then resumed to 4): one test, so that the cluster runs once."""
+    tuned = _first_tuning(tmp_path / "lqr")
     record = json.loads((tuned / RECORD_NAME).read_text())
     assert record["controller"] == "lqr-ca" and record["evaluations"] == 2 and record["generations"] == 1
     assert record["scenarios"] == ["two-bumps"]
@@ -54,10 +53,9 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
     for name, matrix in again.matrices.items():  # the artifact is the design of the chosen weights
         np.testing.assert_array_equal(art.matrices[name], matrix, err_msg=name)
 
-
-def test_tune_resumes_its_state_instead_of_starting_again(tuned, tmp_path):
-    first = json.loads((tuned / RECORD_NAME).read_text())
-    tuned = Path(shutil.copytree(tuned, tmp_path / "copy"))  # the fixture's folder stays as the other tests expect
+    # resume: generation 1 is kept, generation 2 added
+    first = record
+    assert not (tuned / ".dask-scratch").exists()
     done = _tune(tuned, "--controller", "lqr-ca", "--scenario", "two-bumps", "--budget", "4", "--popsize", "2",
                  "--workers", "2")
     assert done.returncode == 0, done.stderr
@@ -68,7 +66,10 @@ def test_tune_resumes_its_state_instead_of_starting_again(tuned, tmp_path):
     assert record["best"]["score"] <= first["best"]["score"]
 
 
-def test_tune_refuses_the_state_of_another_problem_before_running_anything(tuned):
+def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_path):
+    tuned = tmp_path / "other"
+    tuned.mkdir()
+    (tuned / STATE_NAME).write_text(json.dumps({"record": {"fingerprint": "0123456789abcdef", "evaluations": 2}}))
     before = {p.name: p.stat().st_mtime_ns for p in tuned.iterdir()}
     done = _tune(tuned, "--controller", "hinf-ca", "--scenario", "two-bumps", "--budget", "2", "--workers", "1",
                  timeout=120)
