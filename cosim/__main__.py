@@ -1,5 +1,3 @@
-import sys
+from cosim.cli import console
 
-from cosim.cli import main
-
-sys.exit(main())
+console()

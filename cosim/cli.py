@@ -567,5 +567,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
+def console() -> None:
+    """The ``cosim`` console script: :func:`main`, then exit with its code.
+
+    After a command stopped by SIGINT or SIGTERM (exit 130 / 143) the process leaves with ``os._exit`` once the
+    standard streams are flushed, skipping the interpreter's finalisation: one CI run of the signal test aborted
+    there (glibc "corrupted double-linked list", pythonfmu FMUs loaded) after every result had been written and
+    the message printed; not reproduced in 80 local runs, cause not found.  Nothing is lost: the results and
+    their .partial marks are on disk before ``main`` returns.
+    """
+    import os
+
+    code = main()
+    if code in (130, 143):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console()
