@@ -57,29 +57,40 @@ def _design(controller, weights, p):
     return hinf.design(p, weights=hinf.weights_with(weights, hinf.HinfWeights()))
 
 
+def _compiled_law(controller, p, art, folder):
+    """Generate the law's C, compile it with the driver above; the executable."""
+    law = generate_law(controller, p, art)
+    (folder / "law.h").write_text(law.header.replace("{guid}", "test"))
+    (folder / "law.c").write_text(law.source)
+    (folder / "driver.c").write_text(DRIVER)
+    exe = folder / "driver"
+    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(folder),
+                    str(folder / "law.c"), str(folder / "driver.c"), "-o", str(exe)], check=True)
+    return exe
+
+
+def _c_commands(exe, meas, p):
+    """The compiled law's commands for a sequence of measurement rows."""
+    text = "\n".join(" ".join(repr(float(x)) for x in row) for row in meas)
+    out = subprocess.run([str(exe), repr(p.damper_c_min), repr(p.damper_c_max), repr(p.arb_force_max)],
+                         input=text, capture_output=True, text=True, check=True).stdout
+    return np.array([[float(x) for x in line.split()] for line in out.strip().splitlines()])
+
+
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_generated_law_gives_the_python_commands(case, tmp_path):
     controller, weights = CASES[case]
     p = load_params()
     art = _design(controller, weights, p)
-    law = generate_law(controller, p, art)
-    (tmp_path / "law.h").write_text(law.header.replace("{guid}", "test"))
-    (tmp_path / "law.c").write_text(law.source)
-    (tmp_path / "driver.c").write_text(DRIVER)
-    exe = tmp_path / "driver"
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(tmp_path),
-                    str(tmp_path / "law.c"), str(tmp_path / "driver.c"), "-o", str(exe)], check=True)
+    exe = _compiled_law(controller, p, art, tmp_path)
     make = (lambda: lqr.LqrCaController(art, p)) if controller == "lqr-ca" else (lambda: hinf.HinfCaController(art, p))
     for scenario in ("two-bumps", "iso8608-c-60"):
         run = simulate_closed_loop(make(), ev.scenario_of(scenario), p, stop_time=1.5)
         meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
         python_law = make()
         expected = np.array([python_law.step(m) for m in meas])
-        text = "\n".join(" ".join(repr(float(x)) for x in row) for row in meas)
-        out = subprocess.run([str(exe), repr(p.damper_c_min), repr(p.damper_c_max), repr(p.arb_force_max)],
-                             input=text, capture_output=True, text=True, check=True).stdout
-        got = np.array([[float(x) for x in line.split()] for line in out.strip().splitlines()])
+        got = _c_commands(exe, meas, p)
         assert got.shape == expected.shape
         scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
         assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12, scenario
@@ -97,23 +108,14 @@ def test_generated_lpv_law_gives_the_python_commands_beyond_the_scheduling_box(t
 
     p = load_params()
     art = synthesize("lpv-hinf", p, tmp_path / "cache")[0]
-    law = generate_law("lpv-hinf", p, art)
-    (tmp_path / "law.h").write_text(law.header.replace("{guid}", "test"))
-    (tmp_path / "law.c").write_text(law.source)
-    (tmp_path / "driver.c").write_text(DRIVER)
-    exe = tmp_path / "driver"
-    subprocess.run([CC, "-std=c99", "-O2", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-I", str(tmp_path),
-                    str(tmp_path / "law.c"), str(tmp_path / "driver.c"), "-o", str(exe)], check=True)
+    exe = _compiled_law("lpv-hinf", p, art, tmp_path)
     run = simulate_closed_loop(lpv.LpvHinfController(art, p), ev.scenario_of("ramp"), p)
     meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
     beyond = np.abs(meas[:, 14:18]) > art.info["rho_max"]
     assert np.count_nonzero(beyond) >= 20  # the out-of-box branch is really taken
     python_law = lpv.LpvHinfController(art, p)
     expected = np.array([python_law.step(m) for m in meas])
-    text = "\n".join(" ".join(repr(float(x)) for x in row) for row in meas)
-    out = subprocess.run([str(exe), repr(p.damper_c_min), repr(p.damper_c_max), repr(p.arb_force_max)],
-                         input=text, capture_output=True, text=True, check=True).stdout
-    got = np.array([[float(x) for x in line.split()] for line in out.strip().splitlines()])
+    got = _c_commands(exe, meas, p)
     scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
     # the LPV law is conditioned at ~1e-12 (tests/test_native_fmu.py, LPV_TOLERANCE)
     assert float(np.max(np.abs(got - expected) / scale)) <= 1e-11
