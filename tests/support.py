@@ -37,3 +37,38 @@ def python_controller(name: str, params=None):
     if CONTROLLERS[name].kind == "designed":
         artifact, _, _ = synthesize(name, params, Path(__file__).resolve().parents[1] / "build" / "synthesis")
     return make_law(name, params, artifact)
+
+
+def fmu_state_round_trip(fmu, run, first: int, count: int, *, fmi3: bool = False):
+    """Get and serialise an FMU's state, run ``count`` steps from ``first``, then the same steps again from the
+    restored state and from the deserialised copy.
+
+    Parameters
+    ----------
+    fmu
+        fmpy's FMU2Slave or FMU3Slave of the instance.
+    run
+        ``run(first, count) -> array`` of the outputs of those steps.
+    fmi3
+        The FMI 3.0 names of the state functions.
+
+    Returns
+    -------
+    tuple
+        The outputs of the three runs (all equal for an FMU whose state is complete) and the serialised state
+        (bytes).
+    """
+    names = (("getFMUState", "setFMUState", "serializeFMUState", "deserializeFMUState", "freeFMUState") if fmi3
+             else ("getFMUstate", "setFMUstate", "serializeFMUstate", "deSerializeFMUstate", "freeFMUstate"))
+    get, put, serialise, deserialise, free = (getattr(fmu, n) for n in names)
+    state = get()
+    blob = serialise(state)
+    once = run(first, count)
+    put(state)
+    again = run(first, count)
+    restored = deserialise(blob)
+    put(restored)
+    third = run(first, count)
+    free(state)
+    free(restored)
+    return once, again, third, blob

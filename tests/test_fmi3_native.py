@@ -35,7 +35,7 @@ from cosim.study.car import CarFmus, car_system
 from fmus.native.fmi3 import Fmi3TranslationError, fmi3_model_description
 from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASURED_ACCELERATIONS, MEASUREMENTS
-from tests.support import require_compiler
+from tests.support import fmu_state_round_trip, require_compiler
 
 REPO = Path(__file__).resolve().parent.parent
 CONTROLLERS = {name: entry.model_identifier for name, entry in CATALOGUE.items()}
@@ -256,16 +256,7 @@ def test_fmi3_state_get_set_serialise_and_reset_restore_the_law(native3_fmus):
 
         start = run(1, 400)
         fmu = sim._fmu  # fmpy's FMU3Slave on the master's instance
-        state = fmu.getFMUState()
-        blob = fmu.serializeFMUState(state)
-        first = run(401, 400)
-        fmu.setFMUState(state)
-        again = run(401, 400)
-        restored = fmu.deserializeFMUState(blob)
-        fmu.setFMUState(restored)
-        fmu.freeFMUState(state)
-        fmu.freeFMUState(restored)
-        third = run(401, 400)
+        first, again, third, blob = fmu_state_round_trip(fmu, run, 401, 400, fmi3=True)
         assert sim.get(["time"]) == [pytest.approx(0.8)]
         fmu.reset()  # fmi3Reset: back to the instantiated state, start values
         sim.enter_initialization_mode()

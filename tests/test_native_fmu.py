@@ -32,7 +32,7 @@ from cosim.study.car import car_system
 from plant.params import load_params
 from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASUREMENTS
-from tests.support import require_compiler
+from tests.support import fmu_state_round_trip, require_compiler
 
 HOST_SOURCE = Path(__file__).parent / "fixtures" / "c_host" / "host.c"
 REPO = Path(__file__).resolve().parent.parent
@@ -353,17 +353,7 @@ def test_fmu_state_get_set_and_serialise_restore_the_law_state(recorded_inputs, 
             return np.array(out)
 
         run(1, 800)
-        fmu = sim._fmu
-        state = fmu.getFMUstate()
-        blob = fmu.serializeFMUstate(state)
-        first = run(801, 400)
-        fmu.setFMUstate(state)
-        again = run(801, 400)
-        restored = fmu.deSerializeFMUstate(blob)
-        fmu.setFMUstate(restored)
-        third = run(801, 400)
-        fmu.freeFMUstate(state)
-        fmu.freeFMUstate(restored)
+        first, again, third, blob = fmu_state_round_trip(sim._fmu, run, 801, 400)
         assert len(blob) > 0
     assert np.array_equal(first, again) and np.array_equal(first, third)
     assert np.ptp(first[:, 0]) > 0

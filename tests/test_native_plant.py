@@ -40,7 +40,7 @@ from plant.scenario import load_scenario
 from plant.scenarios import builtin_scenarios, resolve_scenario
 from plant.signals import COMMANDS, ROAD_INPUTS, ROAD_OUTPUTS, VEHICLE_INPUTS, VEHICLE_OUTPUTS
 from plant.vehicle import EvaluationVehicle
-from tests.support import relative_error, require_compiler
+from tests.support import fmu_state_round_trip, relative_error, require_compiler
 
 pytestmark = pytest.mark.fmu
 
@@ -414,17 +414,7 @@ def test_fmu_state_get_set_and_serialise(ident, start, native_plant):
             return np.array(out)
 
         run(0, 1500)
-        fmu_ = sim._fmu
-        state = fmu_.getFMUstate()
-        blob = fmu_.serializeFMUstate(state)
-        first = run(1500, 500)
-        fmu_.setFMUstate(state)
-        again = run(1500, 500)
-        restored = fmu_.deSerializeFMUstate(blob)
-        fmu_.setFMUstate(restored)
-        third = run(1500, 500)
-        fmu_.freeFMUstate(state)
-        fmu_.freeFMUstate(restored)
+        first, again, third, _ = fmu_state_round_trip(sim._fmu, run, 1500, 500)
     assert np.array_equal(first, again) and np.array_equal(first, third)
     assert np.ptp(first[:, outputs.index("steer" if ident == "Road" else "yaw_rate")]) > 0
 
