@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from cosim.master.errors import ConfigurationError
+from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
            "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE"]
@@ -194,7 +195,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         try:
             previous = json.loads(state_file.read_text(encoding="utf-8"))["record"]
         except (ValueError, KeyError) as exc:
-            raise ConfigurationError(f"{state_file}: not a tuning state ({exc}); remove it or use another --out")
+            raise ConfigurationError(f"{state_file}: not a tuning state ({exc}); remove it or use another --out") \
+                from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     problem = comfort.problem(controller, {}, entries)  # the reference joins below; the fingerprint omits it
     if previous is not None and previous.get("fingerprint") != problem.fingerprint():
@@ -231,7 +233,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0, seed=seed,
                              state_file=state_file, log=lambda line: bar.write(line, file=sys.stderr))
     summary = tuning.summary(record)
-    (out / RECORD_NAME).write_text(json.dumps(summary, indent=1, default=float) + "\n", encoding="utf-8")
+    write_text_atomic(out / RECORD_NAME, json.dumps(summary, indent=1, default=float) + "\n")
     tuning.plot_convergence(record, out / FIGURE_NAME)
     artifact, _ = design_candidate(controller, record["best"]["weights"], load_params())
     artifact.info["tuning"] = tuning.artifact_record(summary)
