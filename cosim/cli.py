@@ -558,6 +558,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, CosimError, ScenarioError, ParameterError) as exc:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader of our output went away (cosim list | head): not an error to report
+        _stdout_to_devnull()
+        return 141  # 128 + SIGPIPE, as for a process the shell saw killed by the closed pipe
     except OSError as exc:  # writing results failed (full disk, permissions): what was written is kept
         where = f"{exc.filename}: " if exc.filename else ""
         print(f"cosim: error: {where}{exc.strerror or exc}", file=sys.stderr)
@@ -565,6 +568,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:  # outside a run (a second Ctrl-C, or while building)
         print("cosim: interrupted", file=sys.stderr)
         return 130
+
+
+def _stdout_to_devnull() -> None:
+    """Point file descriptor 1 at /dev/null, so that the interpreter's last flush of a closed pipe is silent."""
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no real stdout (captured in tests)
+        pass
 
 
 def console() -> None:
@@ -579,6 +593,11 @@ def console() -> None:
     import os
 
     code = main()
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away before our buffered output was written
+        _stdout_to_devnull()
+        code = 141
     if code in (130, 143):
         sys.stdout.flush()
         sys.stderr.flush()

@@ -5,6 +5,7 @@ import json
 import subprocess
 import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -289,3 +290,16 @@ def test_console_script_prints_no_traceback(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cosim", "run", "--scenario", "nope", "--controller", "passive",
                            "--out", str(tmp_path)], capture_output=True, text=True)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_a_reader_that_closes_the_pipe_early_gets_no_error_line():
+    """`cosim list | head -1`: the closed pipe is the reader's choice, not an error: no message, exit 141
+    (128 + SIGPIPE, as a shell reports a writer the pipe stopped)."""
+    repo = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen([sys.executable, "-m", "cosim", "list"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            cwd=repo)
+    proc.stdout.close()  # before cosim writes a byte
+    err = proc.stderr.read().decode()
+    proc.stderr.close()
+    assert proc.wait(timeout=60) == 141
+    assert err == ""
