@@ -1,3 +1,3 @@
-from cosim.cli import console
+from cosim.console import console
 
 console()

@@ -559,7 +559,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"cosim: error: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader of our output went away (cosim list | head): not an error to report
-        _stdout_to_devnull()
+        from .console import stdout_to_devnull
+
+        stdout_to_devnull()
         return 141  # 128 + SIGPIPE, as for a process the shell saw killed by the closed pipe
     except OSError as exc:  # writing results failed (full disk, permissions): what was written is kept
         where = f"{exc.filename}: " if exc.filename else ""
@@ -570,40 +572,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
-def _stdout_to_devnull() -> None:
-    """Point file descriptor 1 at /dev/null, so that the interpreter's last flush of a closed pipe is silent."""
-    import os
-
-    try:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-    except (OSError, ValueError, AttributeError):  # no real stdout (captured in tests)
-        pass
-
-
-def console() -> None:
-    """The ``cosim`` console script: :func:`main`, then exit with its code.
-
-    After a command stopped by SIGINT or SIGTERM (exit 130 / 143) the process leaves with ``os._exit`` once the
-    standard streams are flushed, skipping the interpreter's finalisation: one CI run of the signal test aborted
-    there (glibc "corrupted double-linked list", pythonfmu FMUs loaded) after every result had been written and
-    the message printed; not reproduced in 80 local runs, cause not found.  Nothing is lost: the results and
-    their .partial marks are on disk before ``main`` returns.
-    """
-    import os
-
-    code = main()
-    try:
-        sys.stdout.flush()
-    except BrokenPipeError:  # the reader went away before our buffered output was written
-        _stdout_to_devnull()
-        code = 141
-    if code in (130, 143):
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(code)
-    sys.exit(code)
-
-
 if __name__ == "__main__":  # pragma: no cover
+    from .console import console
+
     console()
