@@ -72,3 +72,48 @@ def fmu_state_round_trip(fmu, run, first: int, count: int, *, fmi3: bool = False
     free(state)
     free(restored)
     return once, again, third, blob
+
+
+def drive_fmu(fmu, inputs: np.ndarray, input_names, output_names, start: dict | None = None, *,
+              name: str = "fmu", step: float = 1e-3) -> np.ndarray:
+    """The outputs of an FMU stepped through ``inputs`` by the master's convention: row 0 is set before
+    ``ExitInitializationMode``, row k before the step to t_k, the outputs are read after each (so replaying a
+    closed loop's recorded inputs reproduces its outputs).
+
+    Parameters
+    ----------
+    fmu
+        FMU file (FMI 2.0 or 3.0).
+    inputs
+        One row of ``input_names`` values per sample.
+    input_names, output_names
+        The Real variables set and read.
+    start
+        Start values set before initialisation.
+    name, step
+        Instance name and communication step [s].
+
+    Returns
+    -------
+    numpy.ndarray
+        One row of ``output_names`` per sample, row 0 at initialisation.
+    """
+    from cosim.master.simulator import Simulator
+
+    with Simulator(name, fmu) as sim:
+        sim.instantiate()
+        sim.setup_experiment(0.0)
+        sim.set_start_values(start or {})
+        sim.enter_initialization_mode()
+        u, y = sim.block("Real", list(input_names)), sim.block("Real", list(output_names))
+        u.values[:] = inputs[0]
+        u.write()
+        sim.exit_initialization_mode()
+        out = [y.read().copy()]
+        for k in range(1, len(inputs)):
+            u.values[:] = inputs[k]
+            u.write()
+            sim.do_step((k - 1) * step, step)
+            out.append(y.read().copy())
+        sim.terminate()
+    return np.array(out)

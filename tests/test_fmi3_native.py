@@ -35,7 +35,7 @@ from cosim.study.car import CarFmus, car_system
 from fmus.native.fmi3 import Fmi3TranslationError, fmi3_model_description
 from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASURED_ACCELERATIONS, MEASUREMENTS
-from tests.support import fmu_state_round_trip, require_compiler
+from tests.support import drive_fmu, fmu_state_round_trip, require_compiler
 
 REPO = Path(__file__).resolve().parent.parent
 CONTROLLERS = {name: entry.model_identifier for name, entry in CATALOGUE.items()}
@@ -181,23 +181,7 @@ def test_cosim_run_native_fmi3_writes_the_result_of_the_fmi2_native_run(native_f
 # ---- FMI behaviour ----------------------------------------------------------------------------------
 def drive(fmu: Path, inputs: np.ndarray, parameters: dict | None = None) -> np.ndarray:
     """Commands of a controller FMU stepped through ``inputs`` (rows of MEASUREMENTS), the master's convention."""
-    with Simulator("controller", fmu) as sim:
-        sim.instantiate()
-        sim.setup_experiment(0.0)
-        sim.set_start_values(parameters or {})
-        sim.enter_initialization_mode()
-        u, y = sim.block("Real", MEASUREMENTS), sim.block("Real", COMMANDS)
-        u.values[:] = inputs[0]
-        u.write()
-        sim.exit_initialization_mode()
-        out = [y.read().copy()]
-        for k in range(1, len(inputs)):
-            u.values[:] = inputs[k]
-            u.write()
-            sim.do_step((k - 1) * STEP, STEP)
-            out.append(y.read().copy())
-        sim.terminate()
-    return np.array(out)
+    return drive_fmu(fmu, inputs, MEASUREMENTS, COMMANDS, parameters, name="controller", step=STEP)
 
 
 def _initialized(sim: Simulator) -> Simulator:

@@ -32,7 +32,7 @@ from cosim.study.car import car_system
 from plant.params import load_params
 from plant.scenarios import builtin_scenarios
 from plant.signals import COMMANDS, MEASUREMENTS
-from tests.support import fmu_state_round_trip, require_compiler
+from tests.support import drive_fmu, fmu_state_round_trip, require_compiler
 
 HOST_SOURCE = Path(__file__).parent / "fixtures" / "c_host" / "host.c"
 REPO = Path(__file__).resolve().parent.parent
@@ -119,23 +119,7 @@ def drive(fmu: Path, inputs: np.ndarray, parameters: dict | None = None, name: s
     The master's convention: row 0 is set before fmi2ExitInitializationMode, row k before the step to t_k;
     the outputs are read after (replaying a closed loop's recorded inputs reproduces its commands).
     """
-    with Simulator(name, fmu) as sim:
-        sim.instantiate()
-        sim.setup_experiment(0.0)
-        sim.set_start_values(parameters or {})
-        sim.enter_initialization_mode()
-        u, y = sim.block("Real", MEASUREMENTS), sim.block("Real", COMMANDS)
-        u.values[:] = inputs[0]
-        u.write()
-        sim.exit_initialization_mode()
-        out = [y.read().copy()]
-        for k in range(1, len(inputs)):
-            u.values[:] = inputs[k]
-            u.write()
-            sim.do_step((k - 1) * STEP, STEP)
-            out.append(y.read().copy())
-        sim.terminate()
-    return np.array(out)
+    return drive_fmu(fmu, inputs, MEASUREMENTS, COMMANDS, parameters, name=name, step=STEP)
 
 
 # ---- the FMUs ---------------------------------------------------------------------------------------

@@ -40,7 +40,7 @@ from plant.scenario import load_scenario
 from plant.scenarios import builtin_scenarios, resolve_scenario
 from plant.signals import COMMANDS, ROAD_INPUTS, ROAD_OUTPUTS, VEHICLE_INPUTS, VEHICLE_OUTPUTS
 from plant.vehicle import EvaluationVehicle
-from tests.support import fmu_state_round_trip, relative_error, require_compiler
+from tests.support import drive_fmu, fmu_state_round_trip, relative_error, require_compiler
 
 pytestmark = pytest.mark.fmu
 
@@ -103,22 +103,7 @@ def vehicle_inputs(run: np.ndarray) -> np.ndarray:
 def drive_vehicle(fmu: Path, inputs: np.ndarray, start: dict) -> np.ndarray:
     """Every output of a Vehicle FMU stepped through ``inputs`` (the master's convention: row 0 set before
     fmi2ExitInitializationMode, row k before the step to t_k; outputs read after)."""
-    with Simulator("vehicle", fmu) as sim:
-        sim.instantiate()
-        sim.setup_experiment(0.0)
-        sim.set_start_values(start)
-        sim.enter_initialization_mode()
-        u, y = sim.block("Real", VEHICLE_INPUTS), sim.block("Real", VEHICLE_OUTPUTS)
-        u.values[:] = inputs[0]
-        u.write()
-        sim.exit_initialization_mode()
-        out = [y.read().copy()]
-        for k in range(1, len(inputs)):
-            u.values[:] = inputs[k]
-            u.write()
-            sim.do_step((k - 1) * STEP, STEP)
-            out.append(y.read().copy())
-    return np.array(out)
+    return drive_fmu(fmu, inputs, VEHICLE_INPUTS, VEHICLE_OUTPUTS, start, name="vehicle", step=STEP)
 
 
 def drive_road(fmu: Path, yaw_rates: np.ndarray, start: dict) -> tuple[np.ndarray, np.ndarray]:
