@@ -26,6 +26,39 @@ def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else hi if x > hi else x
 
 
+class ArbRateLimit:
+    """The ARB command moved at most ``rate_max`` T per sample from the previous command.
+
+    The vehicle's ARB actuator slews at most ``arb.force_rate_max`` (plant/vehicle.toml, 20 kN/s at the wheel); a
+    command that moves faster asks for a force trajectory the actuator cannot follow (a command-rate violation in
+    :func:`cosim.study.metrics.command_violations`).  Every law that commands the ARBs passes its commands through
+    this limit before its actuator models see them, so its commands are feasible and its models stay true.
+    The C laws use ``limit_arb_rate`` of ``fmus.native.codegen.c_text`` with the same operations.
+
+    Parameters
+    ----------
+    rate_max
+        ARB force rate limit at the wheel [N/s].
+    sample_time
+        Controller sample time T [s].
+    """
+
+    def __init__(self, rate_max: float, sample_time: float) -> None:
+        self.max_step = rate_max * sample_time
+        self.previous = [0.0, 0.0]
+
+    def reset(self) -> None:
+        """The previous command back to zero (the ARB actuators start unloaded)."""
+        self.previous = [0.0, 0.0]
+
+    def __call__(self, front: float, rear: float) -> list[float]:
+        """The limited (front, rear) commands; they become the previous commands."""
+        s, p = self.max_step, self.previous
+        out = [_clip(float(front), p[0] - s, p[0] + s), _clip(float(rear), p[1] - s, p[1] + s)]
+        self.previous = out
+        return out
+
+
 def ca1_damping(force_desired: float, defl_rate: float, c_min: float, c_max: float, *,
                 c_nominal: float | None = None, eps: float = DEFAULT_EPS) -> float:
     """CA1 (5.6): damping coefficient that best delivers ``force_desired`` at ``defl_rate``.

@@ -50,6 +50,7 @@ import math
 from dataclasses import asdict, dataclass, replace
 from typing import Sequence
 
+from controllers.allocation import ArbRateLimit
 from controllers.base import SAMPLE_TIME_S
 from controllers.catalogue import CONTROLLERS, baselines
 from plant.params import VehicleParams
@@ -134,12 +135,14 @@ class _Baseline:
         tau = 1.0 / (2.0 * math.pi * g.acc_filter_hz)
         self._f_keep = tau / (tau + sample_time)
         self._f_gain = 1.0 / (tau + sample_time)
+        self._arb_limit = ArbRateLimit(p.arb_force_rate_max, sample_time)
         self.reset()
 
     def reset(self) -> None:
         """Forget the acceleration filter state."""
         self._v_prev: list[float] | None = None
         self._acc = [0.0, 0.0, 0.0, 0.0]
+        self._arb_limit.reset()
 
     def corner_velocities(self, m: Sequence[float]) -> list[float]:
         """Body corner velocities ``heave_rate + a_i pitch_rate + b_i roll_rate`` (linearised 4.2)."""
@@ -169,7 +172,7 @@ class _Baseline:
         v = self.corner_velocities(m)
         acc = self._update_acceleration(v)
         out = [self.damping(i, v[i], acc[i], m[_DEFL_RATE[i]], m[_WHEEL_V[i]]) for i in range(4)]
-        out.extend(self.arb_forces(m))
+        out.extend(self._arb_limit(*self.arb_forces(m)))
         return out
 
     def describe(self) -> dict:

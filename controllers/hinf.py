@@ -48,7 +48,7 @@ from plant.linear_model import DISTURBANCE_NAMES, MEASURED_DISTURBANCE_NAMES, fu
 from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS, per_corner
 
-from .allocation import BoxQp, allocate, qp_damping
+from .allocation import ArbRateLimit, BoxQp, allocate, qp_damping
 from .artifact import DesignArtifact
 from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
@@ -328,6 +328,7 @@ class HinfCaController:
         self._rate_max = params.arb_force_rate_max
         self._f_lin = [0.0, 0.0]   # linear actuator model (the design's lag)
         self._f_act = [0.0, 0.0]   # actuator with force and rate limits (the vehicle's)
+        self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
 
     def reset(self) -> None:
         self._x[:] = 0.0
@@ -336,6 +337,7 @@ class HinfCaController:
             self._xaw[:] = 0.0
         self._f_lin = [0.0, 0.0]
         self._f_act = [0.0, 0.0]
+        self._arb_limit.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         y = np.asarray(measurements, dtype=float)
@@ -360,6 +362,7 @@ class HinfCaController:
             damper = [c0 * v[p] + g * float(f[p]) for p in range(4)]   # (5.4): total force = c^0 zdef' + deviation
             cmd = allocate(damper, [float(f[4]), float(f[5])], v, self._c_min, self._c_max, self._f_max,
                            reallocate=self._reallocate, c_nominal=c0)
+        cmd[4:6] = self._arb_limit(cmd[4], cmd[5])
         if self._anti_windup or self._allocation == "qp":
             self._advance_actuators([float(f[4]), float(f[5])], cmd[4:6])
         return cmd

@@ -50,6 +50,7 @@ from scipy.linalg import expm
 from plant.params import VehicleParams, ride_parameters
 
 from . import lmi
+from .allocation import ArbRateLimit
 from .artifact import DesignArtifact
 from .lpv_model import LpvPlant, LpvWeights, box_coordinates, box_vertices, lpv_generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
@@ -301,12 +302,14 @@ class LpvHinfController:
         self._c0 = params.c_nominal
         self._c_min, self._c_max = params.damper_c_min, params.damper_c_max
         self._f_max = params.arb_force_max
+        self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
         self._v = np.zeros(k + ny)
         self.reset()
 
     def reset(self) -> None:
         """Zero controller state."""
         self._v[:self._k] = 0.0
+        self._arb_limit.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         """One sample: MEASUREMENTS -> COMMANDS."""
@@ -327,7 +330,7 @@ class LpvHinfController:
                 cu = np.where(big, cu * self._rho_max / np.maximum(np.abs(v), self._rho_max), cu)
         c = np.clip(self._c0 + cu, self._c_min, self._c_max)
         f = np.clip(u[4:], -self._f_max, self._f_max)
-        return [float(c[0]), float(c[1]), float(c[2]), float(c[3]), float(f[0]), float(f[1])]
+        return [float(c[0]), float(c[1]), float(c[2]), float(c[3])] + self._arb_limit(f[0], f[1])
 
 
 __all__ = ["DESIGN_VERSION", "WEIGHTS", "design_inputs", "design", "LpvHinfController", "linear_closed_loop",

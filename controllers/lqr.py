@@ -15,28 +15,23 @@ roll_rate, pitch_rate: z'', theta'', phi''); Q2 the roll rate high and pitch low
 Two design models (``weights["model"]``):
 
 * ``"thesis"`` (the default): the 14-state car only, as in the thesis.
-* ``"actuator"`` (tried, not used): the car augmented with the first-order actuator lags, 20 states
-  [x, F_d (4), F_a (2)], F_d' = (u_d - F_d)/tau_d, F_a' = (u_a - F_a)/tau_a, with Q1 also on the ARB force rate
-  F_a' (to respect the 20 kN/s limit) and the actuator states estimated at run time from the commands sent
-  (copies of the damper and ARB lags with their limits; the actuator forces are not measured).  It made things
-  worse: with no Q2 on F_a the ARB force becomes a nearly free (rate-penalised, integrator-like) state, the
-  quasi-static road-roll gain of the loop grows to 1.65 rad per m of left-road lift (the body rolls *more* than
-  the road), and on two-bumps roll RMS is +103 % against passive (linear and nonlinear alike).
+* ``"actuator"`` (tried, not used): the car augmented with the first-order actuator lags (20 states [x, F_d, F_a]),
+  Q1 also on the ARB force rate F_a', the actuator states estimated at run time from the commands sent.  It made
+  things worse: with no Q2 on F_a the ARB force becomes a nearly free, integrator-like state, the quasi-static
+  road-roll gain grows to 1.65 rad per m of left-road lift, and two-bumps roll RMS is +103 % against passive.
 
 Findings (``benchmarks/tune_lqr.py``; all four scenarios on the nonlinear vehicle with actuator dynamics).
 With the thesis's balance (R on the ARB at beta = 1, i.e. u_max = 3095 N) the loop is excellent in the turn,
 the ramp and the sine with dwell, but on two-bumps it asks for ~7 kN of ARB force (skyhook-like
 roll: its DC gain from left-road lift to ARB force is ~49 kN/m, a 0.15 m bump), saturates both ARBs (front
 +3095 N against rear -3095 N), overshoots the road roll and swings back: roll rate -18 % and W_e roll
-acceleration -114 % against passive.  The same happens with near-ideal (200 Hz, rate-unlimited) actuators, and the
-linear closed loop with the 30 Hz / 5 Hz lags stays stable (max Re -1.37, smallest damping ratio 0.15 at 10 Hz,
-higher than without lags, 0.04 at 11 Hz); so on this vehicle the thesis's 'oscillation with actuator dynamics'
-is a saturation effect (the linear LQR's robustness margins do not cover the ARB force limit and the CA
-reallocation into it), not a linear instability caused by the lags.  Lowering the gains of the ARB path
-(beta_arb = 10, one weight set for every scenario) keeps the ARBs inside their authority and improves every
-scenario's roll and roll rate (two-bumps roll 45 %, roll rate 51 %, W_e roll 59 %); W_k vertical stays ~4 %
-worse than passive on two-bumps whatever the heave weights tried (Q1 heave_acc 6, heave position 0.1, damper
-beta 0.5-3, more wheel-velocity weight all made it no better).
+acceleration -114 % against passive.  The same happens with near-ideal (200 Hz, rate-unlimited) actuators, and
+the linear closed loop with the 30 Hz / 5 Hz lags stays stable (max Re -1.37): the thesis's 'oscillation with
+actuator dynamics' is a saturation effect (the ARB force limit and the CA reallocation into it), not the lags.
+Lowering the gains of the ARB path (beta_arb = 10, one weight set for every scenario) keeps the ARBs inside their
+authority and improves every scenario's roll and roll rate (two-bumps roll 45 %, roll rate 51 %, W_e roll 59 %);
+W_k vertical stays ~4 % worse than passive on two-bumps whatever the heave weights tried (Q1 heave_acc 6, heave
+position 0.1, damper beta 0.5-3, more wheel-velocity weight all made it no better).
 
 Measured disturbance feedforward (the thesis feeds a_x, a_y to its controllers, 5.5.2).  The feedback regulates
 the state to the equilibrium of the current measured accelerations rather than to zero:
@@ -80,7 +75,8 @@ without it the LQR saturates front against rear and two-bumps W_e roll is 6x the
 Run time (1 ms)
 ---------------
 u = U w_m - K (x - X w_m); damper force request F_des,p = c^0 zdef,p' + g u_d,p (nominal part plus the LQR
-deviation), then CA1 + CA2 (``allocate(..., reallocate=True)``, Fig. 5.3) or the ``"qp"`` allocation.
+deviation), then CA1 + CA2 (``allocate(..., reallocate=True)``, Fig. 5.3) or the ``"qp"`` allocation; the ARB
+commands then pass the actuator's rate limit (:class:`controllers.allocation.ArbRateLimit`).
 """
 from __future__ import annotations
 
@@ -96,7 +92,16 @@ from plant.linear_model import _deflection_maps, corner_matrix, full_car_model
 from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS
 
-from .allocation import ALLOCATIONS, BoxQp, allocate, damper_force_box, end_stop_damping, qp_coefficient, qp_damping
+from .allocation import (
+    ALLOCATIONS,
+    ArbRateLimit,
+    BoxQp,
+    allocate,
+    damper_force_box,
+    end_stop_damping,
+    qp_coefficient,
+    qp_damping,
+)
 from .artifact import DesignArtifact, _jsonable
 from .tuning import artifact_record, load_tuned, record_digest
 from .weights import iso2631_design_filter
@@ -433,6 +438,7 @@ class LqrCaController:
         self._ad = 1.0 - math.exp(-sample_time / p.damper_tau)
         self._aa = 1.0 - math.exp(-sample_time / p.arb_tau)
         self._rate_step = p.arb_force_rate_max * sample_time
+        self._arb_limit = ArbRateLimit(p.arb_force_rate_max, sample_time)
         self.reset()
 
     def reset(self) -> None:
@@ -440,6 +446,7 @@ class LqrCaController:
         self._c_hat = np.full(4, self._c0)
         self._f_hat = np.zeros(2)
         self._x = np.zeros(self._n)
+        self._arb_limit.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         """Commands [c x 4, F_arb,f, F_arb,r] for the measurements (plant.signals.MEASUREMENTS order)."""
@@ -478,6 +485,7 @@ class LqrCaController:
         if self._end_margin > 0.0:
             defl = (self._corner @ meas[[0, 2, 4]] - meas[6:10]).tolist()
             cmd[:4] = end_stop_damping(cmd[:4], defl, v.tolist(), self._c_max, *self._gaps, self._end_margin)
+        cmd[4:6] = self._arb_limit(cmd[4], cmd[5])
         # actuator model copies (the vehicle's damper lag and ARB lag + limits)
         self._c_hat += self._ad * (np.asarray(cmd[:4]) - self._c_hat)
         for i in range(2):
@@ -588,6 +596,5 @@ def summary(artifact: DesignArtifact) -> dict:
 
 
 __all__ = ["DESIGN_VERSION", "DEFAULT_WEIGHTS", "THESIS_WEIGHTS", "iso_filters", "shaped_problem", "design_inputs",
-           "design", "design_model", "cost_matrices",
-           "lqr_state_derivative", "feedforward_maps", "LqrCaController", "linear_closed_loop",
-           "ideal_closed_loop", "summary"]
+           "design", "design_model", "cost_matrices", "lqr_state_derivative", "feedforward_maps", "LqrCaController",
+           "linear_closed_loop", "ideal_closed_loop", "summary"]

@@ -172,3 +172,25 @@ def test_qp_uses_the_other_dampers_for_what_one_cannot_deliver():
     assert c[0] == C_MIN == c1[0]
     assert sum(cp * vp for cp, vp in zip(c, v)) < sum(cp * vp for cp, vp in zip(c1, v))  # closer to sum f
     assert all(cp < c1p for cp, c1p in zip(c[1:], c1[1:]))
+
+
+from controllers.allocation import ArbRateLimit  # noqa: E402
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=1, max_size=40))
+def test_arb_rate_limit_keeps_every_step_within_the_rate(requests):
+    """Each command moves at most rate_max T from the last; a request within reach passes unchanged."""
+    limit = ArbRateLimit(20000.0, 1e-3)
+    prev = [0.0, 0.0]
+    for f, r in requests:
+        out = limit(f, r)
+        for req, got, last in zip((f, r), out, prev):
+            assert abs(got - last) <= 20.0 * (1.0 + 1e-12)
+            if last - 20.0 <= req <= last + 20.0:
+                assert got == req
+            else:
+                assert got == last + math.copysign(20.0, req - last)  # as close to the request as the rate allows
+        prev = out
+    limit.reset()
+    assert limit(100.0, -100.0) == [20.0, -20.0]

@@ -125,12 +125,21 @@ def test_sh_add_switches_from_skyhook_to_add_above_the_crossover():
 
 def test_arb_law_opposes_roll_and_lateral_acceleration_and_saturates():
     law = make_baseline("skyhook", P)
-    f, r = law.step(_meas(roll=0.01))[4:]
+    f, r = law.arb_forces(_meas(roll=0.01))
     assert f > 0 and r > 0 and f == pytest.approx(r)
-    f, r = law.step(_meas(a_y=3.0))[4:]
+    f, r = law.arb_forces(_meas(a_y=3.0))
     assert f + r == pytest.approx(DEFAULT_GAINS.arb_feedforward * P.mass * P.h_roll * 3.0 / (P.t_l + P.t_r))
-    assert law.step(_meas(roll=1.0))[4:] == [P.arb_force_max, P.arb_force_max]
-    assert law.step(_meas(roll=-1.0))[4:] == [-P.arb_force_max, -P.arb_force_max]
+    assert law.arb_forces(_meas(roll=1.0)) == (P.arb_force_max, P.arb_force_max)
+    assert law.arb_forces(_meas(roll=-1.0)) == (-P.arb_force_max, -P.arb_force_max)
+
+
+def test_arb_commands_reach_the_law_at_the_actuator_rate():
+    """The commands follow the law's saturated request no faster than arb.force_rate_max (20 kN/s)."""
+    law = make_baseline("skyhook", P)
+    step = P.arb_force_rate_max * law.sample_time
+    out = [law.step(_meas(roll=1.0))[4:] for _ in range(200)]
+    assert out[0] == [step, step] and out[1] == [2 * step, 2 * step]
+    assert out[-1] == [P.arb_force_max, P.arb_force_max]  # 3.1 kN reached after ~155 samples
 
 
 def _metrics(res, scen, name, stop):

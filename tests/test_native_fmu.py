@@ -50,11 +50,14 @@ TOLERANCE = 1e-12
 #: sequences (slow controller modes, |z| up to 0.9996, integrate the last-bit rounding of the 16-vertex sum).
 #: Summing in a different order than OpenBLAS (the C sums in index order, without FMA) gives ~2e-12.
 LPV_TOLERANCE = 1e-11
+#: H-inf + CA: the anti-windup model (slow modes) integrates the same BLAS-versus-index-order rounding; with the ARB
+#: commands rate limited it works on every ARB move and sine-dwell reaches 1.01e-12
+HINF_TOLERANCE = 2e-12
 SWITCHING = {"groundhook", "add", "sh-add", "skyhook-on-off"}  # two-state laws (c_min / c_max)
 
 
 def tolerance(case: str) -> float:
-    return LPV_TOLERANCE if CASES[case][0] == "lpv-hinf" else TOLERANCE
+    return {"lpv-hinf": LPV_TOLERANCE, "hinf-ca": HINF_TOLERANCE}.get(CASES[case][0], TOLERANCE)
 
 
 def relative_error(result: np.ndarray, reference: np.ndarray) -> float:

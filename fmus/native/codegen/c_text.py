@@ -158,6 +158,28 @@ static void allocate(const double damper[4], const double arb[2], const double v
 """
 
 
+#: the law-state field and the reset line of :func:`arb_rate_limit`
+ARB_RATE_FIELD = "double arb_prev[2]; /* the previous ARB commands (allocation.ArbRateLimit) */"
+ARB_RATE_RESET = "    s->arb_prev[0] = s->arb_prev[1] = 0.0;"
+
+
+def arb_rate_limit(limit) -> str:
+    """C text of ``controllers.allocation.ArbRateLimit``: its step constant and ``limit_arb_rate(u + 4, prev)``.
+
+    The law's state needs :data:`ARB_RATE_FIELD` and its reset :data:`ARB_RATE_RESET`.
+    """
+    return c_scalar("ARB_RATE_STEP", limit.max_step, "ARB force rate limit times T [N]") + r"""
+/* controllers.allocation.ArbRateLimit: each ARB command within ARB_RATE_STEP of the previous one, which it becomes */
+static void limit_arb_rate(double u[2], double previous[2]) {
+    int i;
+    for (i = 0; i < 2; i++) {
+        u[i] = clip(u[i], previous[i] - ARB_RATE_STEP, previous[i] + ARB_RATE_STEP);
+        previous[i] = u[i];
+    }
+}
+"""
+
+
 def law_header(ident: str, summary: str, origin: str, state_fields: Sequence[str], params: VehicleParams,
             booleans: Sequence[tuple[str, bool, str]], sample_time: float) -> str:
     from fmus.controller_fmu import LIMIT_PARAMETERS

@@ -6,7 +6,7 @@ import numpy as np
 from plant.params import VehicleParams
 from plant.signals import MEASUREMENTS
 
-from .c_text import ALLOCATION, HELPERS, MAT_VEC, c_array, c_scalar
+from .c_text import ALLOCATION, ARB_RATE_FIELD, ARB_RATE_RESET, HELPERS, MAT_VEC, arb_rate_limit, c_array, c_scalar
 
 BOX_QP = r"""/* controllers.allocation.BoxQp.solve: min (x - t)' M (x - t) s.t. lo <= x <= hi (n <= 6), the primal
  * active-set method started from the clipped target, with the inverses of M's principal submatrices (by bit mask,
@@ -149,7 +149,8 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
               + c_scalar("AD", law._ad, "1 - exp(-T / tau_damper): the damper coefficient lag over one sample")
               + c_scalar("AA", law._aa, "1 - exp(-T / tau_arb): the ARB force lag over one sample")
-              + c_scalar("RATE_STEP", law._rate_step, "ARB force rate limit times the sample time [N]"))
+              + c_scalar("RATE_STEP", law._rate_step, "ARB force rate limit times the sample time [N]")
+              + arb_rate_limit(law._arb_limit))
     if nf:
         consts += (c_array("AFD", law._Afd, "ISO filters, ZOH: x_f+ = Afd x_f + Bfd a (W_k heave, W_e roll/pitch)")
                    + c_array("BFD", law._Bfd, "Bfd (inputs: heave, roll, pitch acceleration)")
@@ -167,12 +168,13 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_scalar("GAP_REBOUND", law._gaps[1], "free rebound travel [m]"))
     fields = [f"double xf[{max(nf, 1)}]; /* ISO filter states (NF) */",
               "double c_hat[4]; /* damper coefficient estimates */",
-              "double f_hat[2]; /* ARB force estimates */"]
+              "double f_hat[2]; /* ARB force estimates */", ARB_RATE_FIELD]
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
     int i;
     for (i = 0; i < NF; i++) s->xf[i] = 0.0;
     for (i = 0; i < 4; i++) s->c_hat[i] = lim->c_nominal;
     s->f_hat[0] = s->f_hat[1] = 0.0;
+""" + ARB_RATE_RESET + r"""
 }
 
 /* Stage 1: u = U w_m - K (xi - X w_m), xi = [the 14 measured states, the ISO filter states]. */
@@ -262,7 +264,7 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         }
     }
 """
-    body += "    actuator_models(s, u, lim);\n}\n"
+    body += "    limit_arb_rate(u + 4, s->arb_prev);\n    actuator_models(s, u, lim);\n}\n"
     src = HELPERS + MAT_VEC + "\n"
     if qp:
         src += ALLOCATION.splitlines()[0] + "\n\n" + consts + "\n" + BOX_QP + "\n"
@@ -289,11 +291,12 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + c_array("CK", law._C, "forces = Ck x + Dk y (4 damper deviations from c^0 zdef', 2 ARB)")
               + c_array("DK", law._D, "Dk")
               + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n"
-              + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else ""))
+              + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
+              + arb_rate_limit(law._arb_limit))
     if qp:
         consts += (_qp_constants(law._qp)
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
-    fields = [f"double x[{n}]; /* controller state (NK) */"]
+    fields = [f"double x[{n}]; /* controller state (NK) */", ARB_RATE_FIELD]
     if aw:
         consts += (f"#define NAW {naw} /* anti-windup model order */\n"
                    + c_array("AAW", law._Aaw, "anti-windup model (linear car response to the ARB force gap)")
@@ -306,7 +309,7 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
         fields += [f"double xaw[{naw}]; /* anti-windup model state (NAW) */",
                    "double f_lin[2]; /* linear ARB actuator model (the design's lag) */",
                    "double f_act[2]; /* ARB actuator with force and rate limits (the vehicle's) */"]
-    reset = ["    for (i = 0; i < NK; i++) s->x[i] = 0.0;"]
+    reset = ["    for (i = 0; i < NK; i++) s->x[i] = 0.0;", ARB_RATE_RESET]
     if aw:
         reset += ["    for (i = 0; i < NAW; i++) s->xaw[i] = 0.0;",
                   "    s->f_lin[0] = s->f_lin[1] = 0.0;", "    s->f_act[0] = s->f_act[1] = 0.0;"]
@@ -381,6 +384,7 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + """ + gf + r""";
     allocate(damper, forces + 4, v, REALLOCATE, lim, u);
 """
+    body += "    limit_arb_rate(u + 4, s->arb_prev);\n"
     if aw:
         body += "    advance_actuators(s, forces + 4, u + 4, lim);\n"
     body += "}\n"
@@ -411,11 +415,13 @@ def lpv_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + c_array("U_SCALE", law._u_scale, "u_scale: command scaling [N]")
               + f"static const int SCHEDULED[{len(law._sched)}] = {{{', '.join(str(int(i)) for i in law._sched)}}};"
               " /* deflection velocities scheduling the controller (bit p of a vertex index) */\n"
-              + c_scalar("RHO_MAX", law._rho_max, "half width of the rho box [m/s]"))
+              + c_scalar("RHO_MAX", law._rho_max, "half width of the rho box [m/s]")
+              + arb_rate_limit(law._arb_limit))
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
     int i;
     (void)lim;
     for (i = 0; i < NK; i++) s->x[i] = 0.0;
+""" + ARB_RATE_RESET + r"""
 }
 
 /* Stage 1: convex (multilinear) coordinates of rho in the box (lpv_model.box_coordinates):
@@ -476,7 +482,9 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
 """ if law._force_box else """    for (i = 0; i < 4; i++)
         u[i] = clip(lim->c_nominal + out[NK + i] * U_SCALE[i], lim->c_min, lim->c_max);
 """) + r"""    for (i = 4; i < 6; i++) u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
+    limit_arb_rate(u + 4, s->arb_prev);
 }
 """
-    return [f"double x[{k}]; /* controller state (NK), common coordinates of the vertex controllers */"], \
+    return [f"double x[{k}]; /* controller state (NK), common coordinates of the vertex controllers */",
+            ARB_RATE_FIELD], \
         HELPERS + MAT_VEC + "\n" + consts + "\n" + body

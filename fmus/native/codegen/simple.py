@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from plant.params import VehicleParams
 
-from .c_text import HELPERS, c_array, c_scalar
+from .c_text import ARB_RATE_FIELD, ARB_RATE_RESET, HELPERS, arb_rate_limit, c_array, c_scalar
 
 
 # ---- the laws ------------------------------------------------------------------------------------------
@@ -79,7 +79,8 @@ def baseline_law(name: str, params: VehicleParams) -> tuple[list[str], str]:
               + c_scalar("K_THETA_DOT", law.k_theta_dot, "ARB roll-rate gain [N s/rad]")
               + c_scalar("K_AY", law.k_ay, "a_y feed-forward g_ff M h / (t_l + t_r) [N s^2/m]")
               + c_scalar("SHARE_FRONT", law.share, "front share s_f of the total ARB force")
-              + c_scalar("SHARE_REAR", 1.0 - law.share, "1 - s_f"))
+              + c_scalar("SHARE_REAR", 1.0 - law.share, "1 - s_f")
+              + arb_rate_limit(law._arb_limit))
     if name == "skyhook":
         consts += c_scalar("C_SKY", law.c_sky, "sky-damper coefficient of the continuous Skyhook [N s/m]")
     if name == "sh-add":
@@ -88,6 +89,7 @@ def baseline_law(name: str, params: VehicleParams) -> tuple[list[str], str]:
     int i;
     (void)lim;
     s->have_prev = 0;
+""" + ARB_RATE_RESET + r"""
     for (i = 0; i < 4; i++) s->v_prev[i] = s->acc[i] = 0.0;
 }
 
@@ -124,9 +126,10 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     for (i = 0; i < 4; i++) /* Stage 3: the damping rule */
         u[i] = damping(i, v[i], s->acc[i], y[Y_DEFL_RATE_FL + i], y[Y_WHEEL_V_FL + i], lim);
     arb_forces(y, lim, u + 4);
+    limit_arb_rate(u + 4, s->arb_prev);
 }
 """
     fields = ["double v_prev[4]; /* last body corner velocities */",
               "double acc[4]; /* body corner acceleration estimates */",
-              "int have_prev; /* v_prev holds a sample */"]
+              "int have_prev; /* v_prev holds a sample */", ARB_RATE_FIELD]
     return fields, HELPERS + "\n" + consts + "\n" + _DAMPING_RULES[name] + "\n" + body
