@@ -37,7 +37,6 @@ ISO comfort (issue 11)
 """
 from __future__ import annotations
 
-import math
 import time
 from typing import Sequence
 
@@ -49,6 +48,7 @@ from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS, per_corner
 
 from .allocation import ArbRateLimit, BoxQp, allocate, qp_damping
+from .anti_windup import ArbModelRecovery, anti_windup_model
 from .artifact import DesignArtifact
 from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
@@ -247,23 +247,6 @@ def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
     raise RuntimeError(f"hinf-ca: no certified controller up to gamma = {gamma:.3g}")
 
 
-def anti_windup_model(params: VehicleParams, sample_time: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Model-recovery anti-windup plant (ZOH, exact for the held commands): the linear car driven by the ARB
-    force the actuator fails to deliver, read as the 20 MEASUREMENTS.
-
-    Returns
-    -------
-    (A, B, C)
-        x_aw+ = A x_aw + B dF_arb, y_aw = C x_aw (C: 20 x 14, zero rows for defl_rate... a_x, a_y).
-    """
-    car = full_car_model(params, nominal_damping=True)
-    arb = car[list(range(14)), ["F_arb_front", "F_arb_rear"]]
-    d = arb.sample(sample_time, method="zoh")
-    C = np.zeros((len(MEASUREMENTS), 14))
-    C[:14, :] = np.eye(14)
-    return d.A, d.B, C
-
-
 def hinf_norm(sys: control.StateSpace, n_freq: int = 400) -> float:
     """||sys||_inf by a log frequency sweep 1e-3..1e4 rad/s refined around the peak (independent of hinfsyn)."""
     w = np.logspace(-3, 4, n_freq)
@@ -310,40 +293,30 @@ class HinfCaController:
         self._reallocate = artifact.info.get("reallocate", DEFAULT_REALLOCATE) if reallocate is None else reallocate
         self._x = np.zeros(self._A.shape[0])
         self.last_forces = np.zeros(6)
-        # anti-windup (model recovery, Teel & Kapoor): the controller reads y - y_aw, where y_aw is the linear
-        # car's response to the ARB force the real actuator (limits) fails to deliver versus the linear lag the
-        # design assumed; so the controller's internal model never winds up on an ARB saturation.
+        # anti-windup (model recovery, controllers.anti_windup): the controller reads y - y_aw, the linear car's
+        # response to the ARB force the real actuator (limits) fails to deliver versus the design's linear lag
         self._anti_windup = anti_windup and "Aaw" in m
-        if self._anti_windup:
-            self._Aaw, self._Baw, self._Caw = m["Aaw"], m["Baw"], m["Caw"]
-            self._xaw = np.zeros(self._Aaw.shape[0])
+        model = (m["Aaw"], m["Baw"], m["Caw"]) if "Aaw" in m else anti_windup_model(params, sample_time)
+        self._aw = ArbModelRecovery(model, params, sample_time)
         self._allocation = artifact.info.get("allocation", "thesis")
         self._boost = float(artifact.info.get("damper_boost", 1.0))
         if self._allocation == "qp":
             M = np.asarray(m["M_alloc"], dtype=float)
             self._qp = BoxQp(M[:4, :4])
             self._arb_correction = np.linalg.solve(M[:4, :4], M[:4, 4:6])
-        self._a_lin = math.exp(-sample_time / params.arb_tau)
-        self._tau_arb = params.arb_tau
-        self._rate_max = params.arb_force_rate_max
-        self._f_lin = [0.0, 0.0]   # linear actuator model (the design's lag)
-        self._f_act = [0.0, 0.0]   # actuator with force and rate limits (the vehicle's)
         self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
 
     def reset(self) -> None:
         self._x[:] = 0.0
         self.last_forces = np.zeros(6)
-        if self._anti_windup:
-            self._xaw[:] = 0.0
-        self._f_lin = [0.0, 0.0]
-        self._f_act = [0.0, 0.0]
+        self._aw.reset()
         self._arb_limit.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         y = np.asarray(measurements, dtype=float)
         v = [float(y[i]) for i in _DEFL_INDEX]
         if self._anti_windup:
-            y = y - self._Caw @ self._xaw
+            y = y - self._aw.correction()
         f = self._C @ self._x + self._D @ y
         self._x = self._A @ self._x + self._B @ y
         self.last_forces = f
@@ -352,7 +325,7 @@ class HinfCaController:
         if self._allocation == "qp":
             # dampers: closest forces in the body-acceleration metric, with the ARB force the actuator has not
             # delivered yet (its limited model, f_act) made up by them; ARBs: the saturated request
-            gap = np.array(self._f_act) - f[4:6]
+            gap = np.array(self._aw.f_act) - f[4:6]
             corr = self._arb_correction @ gap
             damper = [c0 * v[p] + g * float(f[p]) - float(corr[p]) for p in range(4)]
             fm = self._f_max
@@ -364,22 +337,8 @@ class HinfCaController:
                            reallocate=self._reallocate, c_nominal=c0)
         cmd[4:6] = self._arb_limit(cmd[4], cmd[5])
         if self._anti_windup or self._allocation == "qp":
-            self._advance_actuators([float(f[4]), float(f[5])], cmd[4:6])
+            self._aw.advance([float(f[4]), float(f[5])], cmd[4:6])
         return cmd
-
-    def _advance_actuators(self, requested: list[float], commanded: list[float]) -> None:
-        """Step the linear and the limited ARB models over one sample; feed their gap to the AW plant."""
-        ts, tau, rmax, fmax = self.sample_time, self._tau_arb, self._rate_max, self._f_max
-        gap = [0.0, 0.0]
-        for i in range(2):
-            # the force over this sample (ZOH input of the AW model) is the one at its start
-            gap[i] = self._f_act[i] - self._f_lin[i]
-            self._f_lin[i] = requested[i] + (self._f_lin[i] - requested[i]) * self._a_lin
-            target = min(max(commanded[i], -fmax), fmax)
-            rate = min(max((target - self._f_act[i]) / tau, -rmax), rmax)
-            self._f_act[i] += rate * ts
-        if self._anti_windup:
-            self._xaw = self._Aaw @ self._xaw + self._Baw @ np.array(gap)
 
 
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:

@@ -51,6 +51,7 @@ from plant.params import VehicleParams, ride_parameters
 
 from . import lmi
 from .allocation import ArbRateLimit
+from .anti_windup import ArbModelRecovery, anti_windup_model
 from .artifact import DesignArtifact
 from .lpv_model import LpvPlant, LpvWeights, box_coordinates, box_vertices, lpv_generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
@@ -277,9 +278,14 @@ class LpvHinfController:
         Vehicle parameters (damper range, ARB limit).
     sample_time
         Must equal the design's sample time (the vertex controllers are discretised for it).
+    anti_windup
+        Subtract the linear car's response to the ARB force the rate-limited actuator has not delivered
+        (:class:`controllers.anti_windup.ArbModelRecovery` driven by the force-limited request): the ARB rate
+        limit of the commands costs the LPV loop less (ramp W_e roll 0.18 against 0.32 without it).
     """
 
-    def __init__(self, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3) -> None:
+    def __init__(self, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3,
+                 anti_windup: bool = True) -> None:
         info, m = artifact.info, artifact.matrices
         if abs(sample_time - info["sample_time"]) > 1e-12:
             raise ValueError(f"lpv-hinf: artifact was discretised for {info['sample_time']} s, not {sample_time} s")
@@ -303,6 +309,10 @@ class LpvHinfController:
         self._c_min, self._c_max = params.damper_c_min, params.damper_c_max
         self._f_max = params.arb_force_max
         self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
+        # anti-windup on the ARB rate (controllers.anti_windup): the design's lag of the force-limited request
+        # against the rate-limited actuator, so the controller's model does not wind up on the 20 kN/s
+        self._anti_windup = anti_windup
+        self._aw = ArbModelRecovery(anti_windup_model(params, sample_time), params, sample_time)
         self._v = np.zeros(k + ny)
         self.reset()
 
@@ -310,13 +320,15 @@ class LpvHinfController:
         """Zero controller state."""
         self._v[:self._k] = 0.0
         self._arb_limit.reset()
+        self._aw.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         """One sample: MEASUREMENTS -> COMMANDS."""
         meas = np.asarray(measurements, float)
+        y = meas - self._aw.correction() if self._anti_windup else meas   # scheduled on the measured zdef'
         k = self._k
-        self._v[k:k + 14] = meas[:14] * self._y_inv[:14]
-        self._v[k + 14:] = meas[18:20] * self._y_inv[14:]
+        self._v[k:k + 14] = y[:14] * self._y_inv[:14]
+        self._v[k + 14:] = y[18:20] * self._y_inv[14:]
         alpha = box_coordinates(meas[14:18][self._sched], self._rho_max)
         out = (alpha @ self._phi).reshape(self._shape) @ self._v
         self._v[:k] = out[:k]
@@ -330,7 +342,10 @@ class LpvHinfController:
                 cu = np.where(big, cu * self._rho_max / np.maximum(np.abs(v), self._rho_max), cu)
         c = np.clip(self._c0 + cu, self._c_min, self._c_max)
         f = np.clip(u[4:], -self._f_max, self._f_max)
-        return [float(c[0]), float(c[1]), float(c[2]), float(c[3])] + self._arb_limit(f[0], f[1])
+        cmd = [float(c[0]), float(c[1]), float(c[2]), float(c[3])] + self._arb_limit(f[0], f[1])
+        if self._anti_windup:
+            self._aw.advance([float(f[0]), float(f[1])], cmd[4:6])
+        return cmd
 
 
 __all__ = ["DESIGN_VERSION", "WEIGHTS", "design_inputs", "design", "LpvHinfController", "linear_closed_loop",

@@ -130,6 +130,58 @@ def _qp_constants(qp) -> str:
             + c_array("QP_INV", inv, "inverses of the metric's principal submatrices by bit mask (top left k x k)"))
 
 
+#: the law-state lines of the anti-windup (controllers.anti_windup.ArbModelRecovery): state, reset
+def anti_windup_fields(naw: int) -> list[str]:
+    return [f"double xaw[{naw}]; /* anti-windup model state (NAW) */",
+            "double f_lin[2]; /* linear ARB actuator model (the design's lag) */",
+            "double f_act[2]; /* ARB actuator with force and rate limits (the vehicle's) */"]
+
+
+ANTI_WINDUP_RESET = """    for (i = 0; i < NAW; i++) s->xaw[i] = 0.0;
+    s->f_lin[0] = s->f_lin[1] = 0.0;
+    s->f_act[0] = s->f_act[1] = 0.0;"""
+
+
+def anti_windup_constants(aw) -> str:
+    """The constants of an ``ArbModelRecovery`` (its plant and its two actuator models)."""
+    return (f"#define NAW {aw.A.shape[0]} /* anti-windup model order */\n"
+            + c_array("AAW", aw.A, "anti-windup model (linear car response to the ARB force gap)")
+            + c_array("BAW", aw.B, "Baw")
+            + c_array("CAW", aw.C, "y_aw = Caw x_aw, subtracted from the measurements")
+            + c_scalar("A_LIN", aw.a_lin, "exp(-T / tau_arb): the design's linear ARB lag over one sample")
+            + c_scalar("TAU_ARB", aw.tau, "ARB time constant [s]")
+            + c_scalar("RATE_MAX", aw.rate_max, "ARB force rate limit [N/s]")
+            + c_scalar("TS", aw.sample_time, "sample time [s]"))
+
+
+#: controllers.anti_windup.ArbModelRecovery: correction() and advance()
+ANTI_WINDUP = r"""/* Stage 1 (anti-windup, model recovery): the controller reads y - Caw x_aw. */
+static void anti_windup_measurements(const LawState *s, const double *y, double yc[20]) {
+    double yaw[20];
+    int i;
+    mat_vec(20, NAW, &CAW[0][0], s->xaw, yaw);
+    for (i = 0; i < 20; i++) yc[i] = y[i] - yaw[i];
+}
+
+/* Stage 4: step the linear and the limited ARB models over one sample; feed their gap to the AW model. */
+static void advance_actuators(LawState *s, const double requested[2], const double commanded[2], const LawLimits *lim) {
+    double gap[2], a[NAW], b[NAW];
+    int i;
+    for (i = 0; i < 2; i++) {
+        double target, rate;
+        gap[i] = s->f_act[i] - s->f_lin[i]; /* the force over this sample is the one at its start (ZOH) */
+        s->f_lin[i] = requested[i] + (s->f_lin[i] - requested[i]) * A_LIN;
+        target = clip(commanded[i], -lim->f_max, lim->f_max);
+        rate = clip((target - s->f_act[i]) / TAU_ARB, -RATE_MAX, RATE_MAX);
+        s->f_act[i] += rate * TS;
+    }
+    mat_vec(NAW, NAW, &AAW[0][0], s->xaw, a);
+    mat_vec(NAW, 2, &BAW[0][0], gap, b);
+    for (i = 0; i < NAW; i++) s->xaw[i] = a[i] + b[i];
+}
+"""
+
+
 def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     from controllers.lqr import LqrCaController
 
@@ -284,7 +336,7 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     qp = law._allocation == "qp"
     if qp and not aw:
         raise NotImplementedError("hinf-ca: the 'qp' allocation needs the anti-windup actuator model in C")
-    naw = law._Aaw.shape[0] if aw else 0
+    naw = law._aw.A.shape[0] if aw else 0
     consts = (f"#define NK {n} /* controller order */\n"
               + c_array("AK", law._A, "discrete H-inf controller (Tustin), x+ = Ak x + Bk y")
               + c_array("BK", law._B, "Bk")
@@ -298,50 +350,15 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
     fields = [f"double x[{n}]; /* controller state (NK) */", ARB_RATE_FIELD]
     if aw:
-        consts += (f"#define NAW {naw} /* anti-windup model order */\n"
-                   + c_array("AAW", law._Aaw, "anti-windup model (linear car response to the ARB force gap)")
-                   + c_array("BAW", law._Baw, "Baw")
-                   + c_array("CAW", law._Caw, "y_aw = Caw x_aw, subtracted from the measurements")
-                   + c_scalar("A_LIN", law._a_lin, "exp(-T / tau_arb): the design's linear ARB lag over one sample")
-                   + c_scalar("TAU_ARB", law._tau_arb, "ARB time constant [s]")
-                   + c_scalar("RATE_MAX", law._rate_max, "ARB force rate limit [N/s]")
-                   + c_scalar("TS", law.sample_time, "sample time [s]"))
-        fields += [f"double xaw[{naw}]; /* anti-windup model state (NAW) */",
-                   "double f_lin[2]; /* linear ARB actuator model (the design's lag) */",
-                   "double f_act[2]; /* ARB actuator with force and rate limits (the vehicle's) */"]
+        consts += anti_windup_constants(law._aw)
+        fields += anti_windup_fields(naw)
     reset = ["    for (i = 0; i < NK; i++) s->x[i] = 0.0;", ARB_RATE_RESET]
     if aw:
-        reset += ["    for (i = 0; i < NAW; i++) s->xaw[i] = 0.0;",
-                  "    s->f_lin[0] = s->f_lin[1] = 0.0;", "    s->f_act[0] = s->f_act[1] = 0.0;"]
+        reset += [ANTI_WINDUP_RESET]
     body = ("void law_reset(LawState *s, const LawLimits *lim) {\n    int i;\n    (void)lim;\n"
             + "\n".join(reset) + "\n}\n")
     if aw:
-        body += r"""
-/* Stage 1 (anti-windup, model recovery): the controller reads y - Caw x_aw. */
-static void anti_windup_measurements(const LawState *s, const double *y, double yc[20]) {
-    double yaw[20];
-    int i;
-    mat_vec(20, NAW, &CAW[0][0], s->xaw, yaw);
-    for (i = 0; i < 20; i++) yc[i] = y[i] - yaw[i];
-}
-
-/* Stage 4: step the linear and the limited ARB models over one sample; feed their gap to the AW model. */
-static void advance_actuators(LawState *s, const double requested[2], const double commanded[2], const LawLimits *lim) {
-    double gap[2], a[NAW], b[NAW];
-    int i;
-    for (i = 0; i < 2; i++) {
-        double target, rate;
-        gap[i] = s->f_act[i] - s->f_lin[i]; /* the force over this sample is the one at its start (ZOH) */
-        s->f_lin[i] = requested[i] + (s->f_lin[i] - requested[i]) * A_LIN;
-        target = clip(commanded[i], -lim->f_max, lim->f_max);
-        rate = clip((target - s->f_act[i]) / TAU_ARB, -RATE_MAX, RATE_MAX);
-        s->f_act[i] += rate * TS;
-    }
-    mat_vec(NAW, NAW, &AAW[0][0], s->xaw, a);
-    mat_vec(NAW, 2, &BAW[0][0], gap, b);
-    for (i = 0; i < NAW; i++) s->xaw[i] = a[i] + b[i];
-}
-"""
+        body += "\n" + ANTI_WINDUP
     body += r"""
 /* Stage 2: forces = Ck x + Dk y, then x+ = Ak x + Bk y. */
 static void controller_update(LawState *s, const double yc[20], double forces[6]) {
@@ -416,12 +433,13 @@ def lpv_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + f"static const int SCHEDULED[{len(law._sched)}] = {{{', '.join(str(int(i)) for i in law._sched)}}};"
               " /* deflection velocities scheduling the controller (bit p of a vertex index) */\n"
               + c_scalar("RHO_MAX", law._rho_max, "half width of the rho box [m/s]")
-              + arb_rate_limit(law._arb_limit))
+              + arb_rate_limit(law._arb_limit)
+              + (anti_windup_constants(law._aw) if law._anti_windup else ""))
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
     int i;
     (void)lim;
     for (i = 0; i < NK; i++) s->x[i] = 0.0;
-""" + ARB_RATE_RESET + r"""
+""" + ARB_RATE_RESET + ("\n" + ANTI_WINDUP_RESET if law._anti_windup else "") + r"""
 }
 
 /* Stage 1: convex (multilinear) coordinates of rho in the box (lpv_model.box_coordinates):
@@ -461,12 +479,14 @@ static void interpolate(const double alpha[NV], double phi[NROW][NCOL]) {
 
 /* controllers.lpv.LpvHinfController: [x+; u] = phi(rho) [x; y], c = clip(c^0 + u_c), F = clip(u_F). */
 void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
-    double alpha[NV], phi[NROW][NCOL], xy[NCOL], out[NROW];
+    double alpha[NV], phi[NROW][NCOL], xy[NCOL], out[NROW], yc[20], fl[2];
     int i;
     for (i = 0; i < NK; i++) xy[i] = s->x[i];
-    for (i = 0; i < 14; i++) xy[NK + i] = y[i] * Y_INV[i];
-    xy[NK + 14] = y[Y_A_X] * Y_INV[14];
-    xy[NK + 15] = y[Y_A_Y] * Y_INV[15];
+""" + ("""    anti_windup_measurements(s, y, yc);   /* scheduled on the measured zdef' (vertex_weights reads y) */
+""" if law._anti_windup else """    for (i = 0; i < 20; i++) yc[i] = y[i];
+""") + r"""    for (i = 0; i < 14; i++) xy[NK + i] = yc[i] * Y_INV[i];
+    xy[NK + 14] = yc[Y_A_X] * Y_INV[14];
+    xy[NK + 15] = yc[Y_A_Y] * Y_INV[15];
     vertex_weights(y, alpha);
     interpolate(alpha, phi);
     mat_vec(NROW, NCOL, &phi[0][0], xy, out);
@@ -482,9 +502,11 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
 """ if law._force_box else """    for (i = 0; i < 4; i++)
         u[i] = clip(lim->c_nominal + out[NK + i] * U_SCALE[i], lim->c_min, lim->c_max);
 """) + r"""    for (i = 4; i < 6; i++) u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
+    fl[0] = u[4];   /* the force-limited request: the anti-windup recovers the rate limit only */
+    fl[1] = u[5];
     limit_arb_rate(u + 4, s->arb_prev);
-}
+""" + ("    advance_actuators(s, fl, u + 4, lim);\n" if law._anti_windup else "    (void)fl;\n") + r"""}
 """
-    return [f"double x[{k}]; /* controller state (NK), common coordinates of the vertex controllers */",
-            ARB_RATE_FIELD], \
-        HELPERS + MAT_VEC + "\n" + consts + "\n" + body
+    fields = [f"double x[{k}]; /* controller state (NK), common coordinates of the vertex controllers */",
+              ARB_RATE_FIELD] + (anti_windup_fields(law._aw.A.shape[0]) if law._anti_windup else [])
+    return fields, HELPERS + MAT_VEC + "\n" + consts + "\n" + (ANTI_WINDUP if law._anti_windup else "") + "\n" + body
