@@ -87,6 +87,8 @@ def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_p
     (["--controller", "lqr-ca", "--scenario", "no-such-road"], "unknown scenario"),
     (["--controller", "lqr-ca", "--scenario", "ramp", "--scenario", "ramp"], "given twice"),
     (["--controller", "lqr-ca", "--workers", "0"], "--workers"),
+    (["--controller", "hinf-ca", "--start", "controllers/tuned/lqr-ca.json"], "tuned 'lqr-ca', not 'hinf-ca'"),
+    (["--controller", "lqr-ca", "--start", "pyproject.toml"], "not a readable tuning record"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"
@@ -95,3 +97,18 @@ def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words)
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("cosim: error:") and words in lines[0], done.stderr
     assert not out.exists()
+
+
+def test_a_warm_start_begins_at_the_record_s_best_point():
+    """--start: each parameter starts at the shipped record's best x (clipped into its bounds), and the warm
+    problem has its own fingerprint (its state is never mixed with a cold run's)."""
+    from controllers import comfort
+    from cosim.study.tune import warm_start
+
+    record = ROOT / "controllers" / "tuned" / "lqr-ca.json"
+    best = json.loads(record.read_text())["best"]["x"]
+    cold = comfort.problem("lqr-ca", {}, ["two-bumps"])
+    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), record)
+    assert [p.start for p in warm.parameters] == [min(max(x, p.lower), p.upper) for x, p in zip(best, cold.parameters)]
+    assert [p.start for p in warm.parameters] != [p.start for p in cold.parameters]
+    assert warm.fingerprint() != cold.fingerprint()

@@ -108,6 +108,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sigma0", type=float, default=0.25,
                    help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
+    p.add_argument("--start", default=None, metavar="RECORD",
+                   help="warm start: begin at the best point of a tuning record of the same controller and "
+                        "parameters (OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None,
                        help="worker processes of a local Dask cluster (default: the machine's cores)")
@@ -119,8 +122,39 @@ def run_tune(args: argparse.Namespace) -> int:
     """Run ``cosim tune`` with parsed ``args`` (:func:`add_arguments`); returns the exit code."""
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
-                    scheduler=args.scheduler)
+                    scheduler=args.scheduler, start=args.start)
     return 0
+
+
+def warm_start(problem, record: str | Path):
+    """``problem`` started at the best point of an earlier tuning ``record`` (a JSON file) of the same parameters.
+
+    Each start is the record's best ``x``, clipped into the parameter's bounds.  The starts are part of the
+    problem's fingerprint, so a warm-started run keeps its own resumable state.
+
+    Raises
+    ------
+    ConfigurationError
+        The file is not a tuning record, or it tuned another controller or other parameters.
+    """
+    import dataclasses
+
+    path = Path(record)
+    try:
+        rec = json.loads(path.read_text(encoding="utf-8"))
+        names = [p["name"] for p in rec["parameters"]]
+        x = [float(v) for v in rec["best"]["x"]]
+        controller = rec["controller"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise ConfigurationError(f"--start: {path} is not a readable tuning record ({type(exc).__name__}: {exc})") \
+            from None
+    if controller != problem.controller:
+        raise ConfigurationError(f"--start: {path} tuned {controller!r}, not {problem.controller!r}")
+    if names != [p.name for p in problem.parameters] or len(x) != len(names):
+        raise ConfigurationError(f"--start: {path} tuned other parameters than {problem.controller!r}'s problem")
+    problem.parameters = [dataclasses.replace(p, start=min(max(xi, p.lower), p.upper))
+                          for p, xi in zip(problem.parameters, x)]
+    return problem
 
 
 def _progress(total: int, initial: int):
@@ -132,7 +166,7 @@ def _progress(total: int, initial: int):
 
 def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str] | None = None,
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
-                    workers: int | None = None, scheduler: str | None = None,
+                    workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
@@ -152,6 +186,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         Worker processes of a local Dask cluster (default: the machine's cores).
     scheduler
         Address of an existing Dask scheduler instead of a local cluster (``tcp://host:8786``).
+    start
+        A tuning record to warm-start from (:func:`warm_start`); default the problem's own start point.
     log
         Receives one line per generation (default: stderr).
 
@@ -199,6 +235,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     problem = comfort.problem(controller, {}, entries)  # the reference joins below; the fingerprint omits it
+    if start is not None:
+        problem = warm_start(problem, start)
     if previous is not None and previous.get("fingerprint") != problem.fingerprint():
         raise ConfigurationError(f"{state_file} holds the tuning of another problem (controller, scenarios "
                                  f"or parameters differ); use another --out")
