@@ -271,6 +271,10 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0, seed=seed,
                              state_file=state_file, log=lambda line: bar.write(line, file=sys.stderr))
     summary = tuning.summary(record)
+    if start is not None:  # where the search began, and what that run cost (the total cost is the sum)
+        earlier = json.loads(Path(start).read_text(encoding="utf-8"))
+        summary["warm_start"] = {"record": str(start), "evaluations": earlier.get("evaluations"),
+                                 "wall_time_s": earlier.get("wall_time_s"), "x": earlier["best"]["x"]}
     write_text_atomic(out / RECORD_NAME, json.dumps(summary, indent=1, default=float) + "\n")
     tuning.plot_convergence(record, out / FIGURE_NAME)
     artifact, _ = design_candidate(controller, record["best"]["weights"], load_params())
