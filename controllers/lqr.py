@@ -69,9 +69,8 @@ worth 5/18 vertical+roll pairs at or below the best baseline against 0/18 for CA
 for the thesis-structure LQR); the W_e pitch target holds (<= 1.17); the worst vertical/roll ratio is 1.20
 (sine with dwell and ramp W_k, E road W_k), and no candidate the tuner evaluated has both >= 15/18 wins and a
 worst ratio <= 1.15: the wins come at the price of the worst case (13/18 wins with a worst ratio of 1.63).
-A heavy ARB warp penalty keeps the aggressive ARB path off its limits on one-sided bumps (without it two-bumps
-W_e roll is 6x the best baseline).  With the ARB commands rate limited the shipped set is that run continued:
-``cosim tune --start`` (80 evaluations, 16 min; 4/18 wins, worst 1.22 against 2/18, 1.20 before it).
+A heavy ARB warp penalty keeps the ARB path off its limits on one-sided bumps.  With the ARB commands rate limited
+the shipped set is that run continued: ``cosim tune --start`` (80 evaluations, 16 min; 4/18 wins, worst 1.22).
 
 Run time (1 ms)
 ---------------
