@@ -51,8 +51,9 @@ TOLERANCE = 1e-12
 #: Summing in a different order than OpenBLAS (the C sums in index order, without FMA) gives ~2e-12.
 LPV_TOLERANCE = 1e-11
 #: H-inf + CA: the anti-windup model (slow modes) integrates the same BLAS-versus-index-order rounding; with the ARB
-#: commands rate limited it works on every ARB move and sine-dwell reaches 1.01e-12
-HINF_TOLERANCE = 2e-12
+#: commands rate limited it works on every ARB move: 1.01e-12 on sine-dwell, 1.88e-12 on the cross-check inputs
+#: with the re-tuned weights (1e-12 before the limiter)
+HINF_TOLERANCE = 5e-12
 SWITCHING = {"groundhook", "add", "sh-add", "skyhook-on-off"}  # two-state laws (c_min / c_max)
 
 
@@ -362,7 +363,7 @@ def test_cross_check_files_are_written_and_reproduce(native_fmus, built_fmus):
         python = read_csv(built_fmus / f"{ident}_ref.csv")
         err = relative_error(np.column_stack([native[n] for n in COMMANDS]),
                              np.column_stack([python[n] for n in COMMANDS]))
-        assert err <= (LPV_TOLERANCE if controller == "lpv-hinf" else TOLERANCE), ident
+        assert err <= tolerance(controller), ident
 
 
 def test_the_build_is_deterministic_and_rebuilds_from_sources(native_fmus, tmp_path):
