@@ -27,11 +27,9 @@ ISO comfort (issue 11)
     body-acceleration metric G^T diag(alloc) G + reg I (``allocation_metric``), with the ARB force the limited
     actuator has not delivered yet (the anti-windup model's f_act) made up by the dampers; ``damper_boost``
     scales the damper request.  The shipped weights are the CMA-ES choice of ``benchmarks/tune_comfort.py``
-    (11 log-scaled scalars, 100 evaluations of the ten built-ins, 49.5 min on the loaded 2-core machine),
-    continued with the ARB commands rate limited (controllers/tuned/hinf-ca.json: ``cosim tune --start``, 80
-    evaluations, 16 min; training score 7.69 against 8.42, 2/18 wins against 4/18).  The first run raised the
-    roll performance a lot (two-bumps W_e roll 0.39 of the best baseline, ISO roads 0.82-1.12) but not the
-    vertical one (W_k 1.36-1.50 of the best baseline on the ISO
+    (controllers/tuned/hinf-ca.json; 11 log-scaled scalars, 100 evaluations of the ten built-ins, 49.5 min on
+    the loaded 2-core machine): it raises the roll performance a lot (two-bumps W_e roll 0.39 of the best
+    baseline, ISO roads 0.82-1.12) but not the vertical one (W_k 1.36-1.50 of the best baseline on the ISO
     roads, i.e. about passive): the tuner *lowered* the W_k weight (heave_acc_scale 0.1 -> 1.9 m/s^2), because
     with a heavy W_k the worst-case gain gamma is the road -> heave channel near wheel hop, which no damper
     force of the design model reduces much, and every other channel goes slack.  An H-inf norm bounds the worst
