@@ -53,7 +53,7 @@ LPV_TOLERANCE = 1e-11
 #: H-inf + CA: the anti-windup model (slow modes) integrates the same BLAS-versus-index-order rounding; with the ARB
 #: commands rate limited it works on every ARB move: 1.01e-12 on sine-dwell, 1.88e-12 on the cross-check inputs
 #: with a re-tuned weight set (tried, not shipped; 1e-12 before the limiter)
-HINF_TOLERANCE = 5e-12
+HINF_TOLERANCE = 2e-12
 SWITCHING = {"groundhook", "add", "sh-add", "skyhook-on-off"}  # two-state laws (c_min / c_max)
 
 
