@@ -20,9 +20,10 @@ Signals (all normalised by their expected sizes before the LMIs; the scaling is 
 * u = [u_c (4) in units of c_range = (c_max - c_min)/2, u_F (2) in units of F_max];
 * y = [the 14 states / their expected sizes + noise, a_x, a_y normalised] (the measured disturbances are fed
   to the controller, thesis 5.5.2; the deflection velocities are linear in the states, so not repeated);
-* z = [W_k heave_acc, W_roll roll, roll_rate, roll_acc, pitch, u_c (4), u_F (2)] (W_k (5.11) and W_roll (3.31)
-  dynamic, the others static gains; the effort weight (5.10) becomes a static 1/effort because the actuator
-  lags in the plant already roll the commands off, and every extra state grows the LMIs).
+* z = [W_k heave_acc, W_roll roll, roll_rate, roll_acc, pitch, u_c (4), u_F (2), optionally dF_arb/dt (2)]
+  (W_k (5.11) and W_roll (3.31) dynamic, the others static gains; the effort weight (5.10) becomes a static
+  1/effort because the actuator lags in the plant already roll the commands off, and every extra state grows
+  the LMIs).
 """
 from __future__ import annotations
 
@@ -82,10 +83,26 @@ class LpvWeights:
     # the box edge, c = c^0 + c_u clip(zdef') / zdef', so the loop is the certified LPV system at
     # rho = clip(zdef') for every zdef' (and the damper tends to c^0 as |zdef'| grows)
     out_of_box: str = "clip"
+    # ARB force rate (issue 11): z = (dF/dt) / (arb.force_rate_max * arb_rate_size) on each ARB lag state, a
+    # static output (dF/dt = (u_F - F) / tau_arb is one C1 row and one D12 entry, no new state), so the design
+    # knows the 20 kN/s the commands are limited to; 0 = not weighted (the designs before this weight)
+    arb_rate_size: float = 0.0
 
     def as_dict(self) -> dict:
-        """The numbers (and the two choices), for the artifact's ``info["weights"]``."""
-        return {k: (v if isinstance(v, str) else float(v)) for k, v in asdict(self).items()}
+        """The numbers (and the two choices), for the artifact's ``info["weights"]``.
+
+        Fields added after a shipped design are left out at their "not weighted" default, so the design inputs
+        (the artifact's cache key) of the designs before them do not change.
+        """
+        out = {k: (v if isinstance(v, str) else float(v)) for k, v in asdict(self).items()}
+        for name in _LATER_FIELDS:
+            if out[name] == 0.0:
+                del out[name]
+        return out
+
+
+#: LpvWeights fields added after the shipped design lpv-hinf-28e4e7373c824b75 (omitted from as_dict at 0)
+_LATER_FIELDS = ("arb_rate_size",)
 
 
 # expected sizes of the car states (normalisation of states and measurements)
@@ -229,7 +246,8 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     blocks = [_ss(tf) if not isinstance(tf, float) else None for _, _, tf in perf]
     nwf = sum(b[0].shape[0] for b in blocks if b is not None)
     n = npl + nwf
-    nz = len(perf) + 6
+    n_rate = 2 if wt.arb_rate_size > 0 else 0
+    nz = len(perf) + 6 + n_rate
     nu, ny = 6, 16
     A0f = np.zeros((n, n)); dAf = np.zeros((4, n, n))
     B10 = np.zeros((n, nw)); dB1 = np.zeros((4, n, nw))
@@ -268,6 +286,13 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     # control effort: static u / effort
     for j in range(6):
         D12[len(perf) + j, j] = 1.0 / (wt.effort_damper if j < 4 else wt.effort_arb)
+    # ARB force rate: F_max (u_F - F/F_max) / tau_arb [N/s] over rate_max * arb_rate_size
+    if n_rate:
+        g = f_max / (p.arb_tau * p.arb_force_rate_max * wt.arb_rate_size)
+        for j in range(2):
+            row = len(perf) + 6 + j
+            C10[row, 18 + j] = -g
+            D12[row, 4 + j] = g
     # measurements y = [x_car / size + noise, a_x, a_y] (normalised), noise (5.13)
     noise = np.array([W.NOISE_HEAVE, W.NOISE_HEAVE, W.NOISE_ANGLE, W.NOISE_ANGLE, W.NOISE_ANGLE,
                       W.NOISE_ANGLE] + [W.NOISE_WHEEL] * 8) * wt.noise_scale

@@ -154,3 +154,25 @@ def test_shipped_design_certifies_gamma_over_its_box(params, tmp_path):
     assert info["closed_loop_brl_max_eig"] < 0 and info["reconstruction_max_eig"] < 0
     assert info["weights"]["out_of_box"] == "force"
     assert info["tuning"]["evaluations"] >= 1 and info["tuning"]["chosen"]["score"] < 100
+
+
+def test_the_arb_rate_output_is_the_lag_state_derivative_over_the_rate_limit(params):
+    """arb_rate_size > 0 adds z = (dF/dt) / (rate_max * size) per ARB: in physical units the output equals the
+    ARB lag's derivative (u_F - F) / tau_arb over the 20 kN/s limit, with no new state; at its default 0 the
+    plant and the design inputs (the shipped artifact's cache key) are those of the designs before it."""
+    from controllers.lpv_model import LpvWeights, lpv_generalized_plant
+
+    base = lpv_generalized_plant(params, LpvWeights())
+    size = 0.5
+    P = lpv_generalized_plant(params, LpvWeights(arb_rate_size=size))
+    assert P.A0.shape == base.A0.shape and P.C10.shape[0] == base.C10.shape[0] + 2
+    np.testing.assert_array_equal(P.C10[:-2], base.C10)
+    rng = np.random.default_rng(3)
+    x = rng.normal(size=P.A0.shape[0])          # scaled state
+    u = rng.normal(size=6)                      # normalised commands
+    z = P.C10[-2:] @ x + P.D12[-2:] @ u
+    xdot = P.A0 @ x + P.B2 @ u                  # scaled derivative; the ARB states are rows 18, 19
+    f_dot = xdot[18:20] * P.T[18:20] * params.arb_force_max   # [N/s]
+    np.testing.assert_allclose(z, f_dot / (params.arb_force_rate_max * size), rtol=1e-12)
+    assert "arb_rate_size" not in LpvWeights().as_dict()
+    assert LpvWeights(arb_rate_size=size).as_dict()["arb_rate_size"] == size
