@@ -31,10 +31,17 @@ Beyond the box (issue 11, ``LpvWeights.out_of_box = "force"``, the shipped choic
 
 ISO weights (issue 11): ``roll_acc_weighting = "we1"`` and ``pitch_acc_size`` put a first-order W_e on the roll /
 pitch acceleration (W_k is the thesis's (5.11)); every extra state grows the LMIs, so the weights are low order.
-Both were tried and not kept: the shipped set is the thesis one with the force-saturated out-of-box law (the best
-training score of the five variants evaluated, each a full synthesis; see ``variants_tried``).  The LPV damper
-channel is structural: at rho = 0 the dampers have no authority, the road -> W_k heave channel there sets gamma,
-and the controller gains nothing by using the dampers elsewhere (W_k equals passive on every road).
+Neither was kept (``variants_tried`` in controllers/tuned/lpv-hinf.json).
+
+ARB rate (issue 11): ``arb_rate_size`` weights dF_arb/dt against the actuator's 20 kN/s, a static output on the
+ARB lag states (no new state).  The shipped set has it at 0.5: with the ARB commands rate limited in every law,
+the design without it asked for ARB moves the actuator cannot make (training score 32.9, against 17.7 with it).
+
+The LPV damper channel is structural.  gamma is set by the road -> roll-acceleration channel, the road roll above
+the 5 Hz ARB bandwidth (18.9 of 21.7, ``benchmarks/lpv_gamma_channels.py``); at rho = 0 the dampers have no
+authority, so heave and pitch there are the nominal car's and the synthesis gains nothing by using the dampers
+anywhere: their command deviates from c^0 by 0.1-1.3 N s/m RMS on the ramp and the class C road (W_k equals
+passive on every road).
 """
 from __future__ import annotations
 
@@ -68,7 +75,8 @@ THESIS_WEIGHTS = LpvWeights()
 TUNING: dict | None = load_tuned(CONTROLLER_NAME)
 WEIGHTS = LpvWeights(**TUNING["best"]["weights"]) if TUNING else THESIS_WEIGHTS
 # Why these numbers (tuned with benchmarks/tune_lpv.py on reduced 2- and 4-vertex designs, confirmed on the full
-# 16-vertex design; one set for all four scenarios).  gamma is set by channels the controller cannot change
+# 16-vertex design; one set for all four scenarios; issue 11 added the ARB rate weight and changed W_k and pitch,
+# benchmarks/lpv_comfort.py, controllers/tuned/lpv-hinf.json).  gamma is set by channels the controller cannot change
 # (road -> W_k heave at rho ~ 0, where the dampers have no authority), so the roll weights are "free" below
 # that level and must be made heavy enough to matter:
 WEIGHT_NOTES = {
@@ -79,8 +87,12 @@ WEIGHT_NOTES = {
     "roll_M": "4: less high-frequency roll weight (|W(inf)| = 1/M) above the 5 Hz ARB bandwidth",
     "a_y": "3 m/s^2 (was 6): a smaller lateral-acceleration disturbance lowers gamma (21.85 -> 21.14) and "
            "leaves more of the objective to road-induced roll (ramp roll rate 25 -> 37 % on the 4-vertex design)",
-    "heave_acc": "W_k (5.11) /1 m/s^2 unchanged: heavier (0.3-0.5) raised gamma and cost roll, without lowering "
-                 "the two-bumps W_k (a 0.4 Hz bump the body must follow)",
+    "heave_acc": "W_k (5.11) /2 m/s^2 (was 1): heavier (0.3-0.5) raised gamma and cost roll, without lowering the "
+                 "two-bumps W_k (a 0.4 Hz bump the body must follow); /2 leaves gamma unchanged (roll acceleration "
+                 "sets it) and scored 18.5 against 19.8 with /1 (both with the ARB rate weight)",
+    "arb_rate": "dF_arb/dt /(0.5 x 20 kN/s) (issue 11): without it the design asks for ARB moves faster than the "
+                "actuator; 1.0 scored 24.2, 0.7 18.8, 0.4 19.9, 0.3 22.4 (turn and sine-dwell roll worse)",
+    "pitch": "static /0.005 rad (was 0.02): 17.7 against 18.5; the pitch channel is slack (dampers idle)",
     "roll_rate": "static /0.05 rad/s unchanged: heavier (0.02-0.03) made ARB saturate and worsened two-bumps / ramp",
     "deflection": "not weighted (defl_size 0): 0.015-0.03 m cost most of the ramp roll-rate improvement",
     "effort": "static 1 (units of c_range, F_max): 0.5 on the dampers cost ramp roll rate, 3 made it worse",
