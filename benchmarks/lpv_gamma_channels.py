@@ -23,26 +23,11 @@ sys.path.insert(0, str(ROOT))
 
 from controllers import lpv  # noqa: E402
 from controllers.artifact import load_artifact  # noqa: E402
-from controllers.lpv_model import LpvWeights  # noqa: E402
+from controllers.lpv_model import LpvWeights, performance_output_names  # noqa: E402
 from controllers.registry import synthesize  # noqa: E402
 from plant.params import load_params  # noqa: E402
 
 GROUPS = {"road": range(0, 4), "a_x": [4], "a_y": [5], "noise": range(6, 20)}
-
-
-def output_names(weights: LpvWeights) -> list[str]:
-    """Names of the weighted outputs, in the order lpv_generalized_plant builds them."""
-    names = ["W_k heave acc", "W_roll roll", "roll rate", "roll acc", "pitch"]
-    if weights.pitch_acc_size > 0:
-        names.append("W_e pitch acc")
-    if weights.pitch_rate_size > 0:
-        names.append("pitch rate")
-    if weights.defl_size > 0:
-        names += [f"deflection {c}" for c in ("fl", "fr", "rl", "rr")]
-    names += [f"damper effort {c}" for c in ("fl", "fr", "rl", "rr")] + ["ARB effort front", "ARB effort rear"]
-    if weights.arb_rate_size > 0:
-        names += ["ARB rate front", "ARB rate rear"]
-    return names
 
 
 def channel_norms(cl: control.StateSpace) -> np.ndarray:
@@ -63,7 +48,7 @@ def main() -> None:
     for name, art in zip(paths or ["shipped"], arts):
         w = LpvWeights(**{k: v for k, v in art.info["weights"].items() if k in LpvWeights.__dataclass_fields__})
         print(f"\n## {name}: gamma {art.info['gamma']:.2f}")
-        rows = output_names(w)
+        rows = performance_output_names(w)
         for rho in ([0.0] * 4, [art.info["rho_max"]] * 4):
             norms = channel_norms(lpv.linear_closed_loop(art, p, rho))
             total = float(control.norm(lpv.linear_closed_loop(art, p, rho), p="inf"))

@@ -180,6 +180,22 @@ def _ss(tf: control.TransferFunction):
     return np.atleast_2d(s.A), np.atleast_2d(s.B), np.atleast_2d(s.C), np.atleast_2d(s.D)
 
 
+def performance_output_names(wt: LpvWeights) -> list[str]:
+    """Names of the weighted outputs z of :func:`lpv_generalized_plant`, in its row order."""
+    names = ["W_k heave acc", "W_roll roll", "roll rate", "roll acc" if wt.roll_acc_weighting == "static"
+             else "W_e roll acc", "pitch"]
+    if wt.pitch_acc_size > 0:
+        names.append("W_e pitch acc")
+    if wt.pitch_rate_size > 0:
+        names.append("pitch rate")
+    if wt.defl_size > 0:
+        names += [f"deflection {c}" for c in ("fl", "fr", "rl", "rr")]
+    names += [f"damper effort {c}" for c in ("fl", "fr", "rl", "rr")] + ["ARB effort front", "ARB effort rear"]
+    if wt.arb_rate_size > 0:
+        names += ["ARB rate front", "ARB rate rear"]
+    return names
+
+
 def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, balance: bool = True) -> LpvPlant:
     """Build the affine LPV generalized plant (5.8)-(5.9) with the weights of ``wt`` (normalised, balanced).
 
@@ -323,4 +339,5 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     )
 
 
-__all__ = ["LpvWeights", "LpvPlant", "STATE_SIZES", "box_vertices", "box_coordinates", "lpv_generalized_plant"]
+__all__ = ["LpvWeights", "LpvPlant", "STATE_SIZES", "box_vertices", "box_coordinates", "lpv_generalized_plant",
+           "performance_output_names"]

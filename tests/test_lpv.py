@@ -176,3 +176,14 @@ def test_the_arb_rate_output_is_the_lag_state_derivative_over_the_rate_limit(par
     np.testing.assert_allclose(z, f_dot / (params.arb_force_rate_max * size), rtol=1e-12)
     assert "arb_rate_size" not in LpvWeights().as_dict()
     assert LpvWeights(arb_rate_size=size).as_dict()["arb_rate_size"] == size
+
+
+@pytest.mark.parametrize("overrides", [{}, {"arb_rate_size": 0.5, "pitch_acc_size": 1.0},
+                                       {"defl_size": 0.02, "pitch_rate_size": 0.1, "roll_acc_weighting": "we1"}])
+def test_the_performance_output_names_match_the_plant_rows(params, overrides):
+    """benchmarks/lpv_gamma_channels.py labels the closed-loop rows with these names: one per row of C1."""
+    from controllers.lpv_model import LpvWeights, lpv_generalized_plant, performance_output_names
+
+    wt = LpvWeights(**overrides)
+    names = performance_output_names(wt)
+    assert len(names) == lpv_generalized_plant(params, wt).C10.shape[0] == len(set(names))
