@@ -76,9 +76,9 @@ TUNING: dict | None = load_tuned(CONTROLLER_NAME)
 WEIGHTS = LpvWeights(**TUNING["best"]["weights"]) if TUNING else THESIS_WEIGHTS
 # Why these numbers (tuned with benchmarks/tune_lpv.py on reduced 2- and 4-vertex designs, confirmed on the full
 # 16-vertex design; one set for all four scenarios; issue 11 added the ARB rate weight and changed W_k and pitch,
-# benchmarks/lpv_comfort.py, controllers/tuned/lpv-hinf.json).  gamma is set by channels the controller cannot change
-# (road -> W_k heave at rho ~ 0, where the dampers have no authority), so the roll weights are "free" below
-# that level and must be made heavy enough to matter:
+# benchmarks/lpv_comfort.py, controllers/tuned/lpv-hinf.json).  gamma is set by a channel the controller cannot
+# change (road -> roll acceleration above the 5 Hz ARB bandwidth, benchmarks/lpv_gamma_channels.py), so the other
+# weights are "free" below that level and must be made heavy enough to matter:
 WEIGHT_NOTES = {
     "roll": "(3.31) /0.005 rad (was 0.01), w_B = 10 rad/s (was 2), M = 4 (was 2), A = 0.05: the low-frequency "
             "roll weight now extends over the road-induced roll band (0.4-1.6 Hz); w_B 2 -> 10 raised two-bumps "
