@@ -1,7 +1,8 @@
 """Issue 11 targets: the MIMO controllers against the best semi-active baseline on the ISO 2631 metrics.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
-        [--sets training,validation,heavy] [--thesis-allocation] [--processes 2] [--json build/comfort/targets.json]
+        [--sets training,validation,heavy] [--thesis-allocation] [--record OUT/tuning.json ...] [--processes 2]
+        [--json build/comfort/targets.json]
 
 For every designed controller (its shipped default weight set, i.e. the tuned one) and every case set it prints
 the (scenario, metric) table of ratios to the best of Skyhook / Groundhook / ADD / SH-ADD and the target checks:
@@ -18,7 +19,9 @@ the (scenario, metric) table of ratios to the best of Skyhook / Groundhook / ADD
 Case sets: ``training`` = the ten built-ins (what the tuning saw); ``validation`` = other seeds and speeds
 (controllers.evaluation.VALIDATION_VARIANTS), nominal car; ``heavy`` = the built-ins and the variants on a car
 15 % heavier (sprung mass, Ixx, Iyy), which the designs do not know (the baselines run on the same car).
-``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.
+``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
+adds the chosen weights of a tuning record (``cosim tune``'s ``OUT/tuning.json``) as one more column, so a tuning
+result is judged on the validation cases before it is shipped.
 """
 from __future__ import annotations
 
@@ -165,6 +168,8 @@ def main() -> None:
     ap.add_argument("--controllers", default="lqr-ca,hinf-ca,lpv-hinf")
     ap.add_argument("--sets", default="training,validation,heavy")
     ap.add_argument("--thesis-allocation", action="store_true")
+    ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
+                    help="also evaluate the chosen weights of this tuning record (repeatable)")
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--json", default=str(ROOT / "build" / "comfort" / "targets.json"))
     args = ap.parse_args()
@@ -172,6 +177,9 @@ def main() -> None:
     variants = [(c, c, None) for c in controllers]
     if args.thesis_allocation:
         variants += [(f"{c} (thesis CA)", c, {"allocation": "thesis"}) for c in controllers if c != "lpv-hinf"]
+    for path in args.record:
+        rec = json.loads(Path(path).read_text())
+        variants.append((f"{rec['controller']} ({Path(path).parent.name})", rec["controller"], rec["best"]["weights"]))
     out = {"sets": {}}
     t_start = time.perf_counter()
     for set_name, (scenarios, car) in case_sets(args.sets.split(",")).items():
