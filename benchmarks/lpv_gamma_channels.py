@@ -50,8 +50,9 @@ def main() -> None:
         print(f"\n## {name}: gamma {art.info['gamma']:.2f}")
         rows = performance_output_names(w)
         for rho in ([0.0] * 4, [art.info["rho_max"]] * 4):
-            norms = channel_norms(lpv.linear_closed_loop(art, p, rho))
-            total = float(control.norm(lpv.linear_closed_loop(art, p, rho), p="inf"))
+            cl = lpv.linear_closed_loop(art, p, rho)
+            norms = channel_norms(cl)
+            total = float(control.norm(cl, p="inf"))
             print(f"\nrho = {rho} m/s, closed-loop norm {total:.2f}\n")
             print("| output | " + " | ".join(GROUPS) + " |")
             print("|---|" + "---|" * len(GROUPS))
