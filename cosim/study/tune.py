@@ -235,8 +235,13 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     problem = comfort.problem(controller, {}, entries)  # the reference joins below; the fingerprint omits it
+    origin = None
     if start is not None:
         problem = warm_start(problem, start)
+        # where the search began and what that run cost, read now (not after the run: the file may change)
+        earlier = json.loads(Path(start).read_text(encoding="utf-8"))
+        origin = {"record": str(start), "evaluations": earlier.get("evaluations"),
+                  "wall_time_s": earlier.get("wall_time_s"), "x": earlier["best"]["x"]}
     if previous is not None and previous.get("fingerprint") != problem.fingerprint():
         raise ConfigurationError(f"{state_file} holds the tuning of another problem (controller, scenarios "
                                  f"or parameters differ); use another --out")
@@ -271,10 +276,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0, seed=seed,
                              state_file=state_file, log=lambda line: bar.write(line, file=sys.stderr))
     summary = tuning.summary(record)
-    if start is not None:  # where the search began, and what that run cost (the total cost is the sum)
-        earlier = json.loads(Path(start).read_text(encoding="utf-8"))
-        summary["warm_start"] = {"record": str(start), "evaluations": earlier.get("evaluations"),
-                                 "wall_time_s": earlier.get("wall_time_s"), "x": earlier["best"]["x"]}
+    if origin is not None:  # the total cost of a warm-started tuning is the sum of both runs'
+        summary["warm_start"] = origin
     write_text_atomic(out / RECORD_NAME, json.dumps(summary, indent=1, default=float) + "\n")
     tuning.plot_convergence(record, out / FIGURE_NAME)
     artifact, _ = design_candidate(controller, record["best"]["weights"], load_params())
