@@ -178,8 +178,12 @@ def main() -> None:
     if args.thesis_allocation:
         variants += [(f"{c} (thesis CA)", c, {"allocation": "thesis"}) for c in controllers if c != "lpv-hinf"]
     for path in args.record:
-        rec = json.loads(Path(path).read_text())
-        variants.append((f"{rec['controller']} ({Path(path).parent.name})", rec["controller"], rec["best"]["weights"]))
+        try:
+            rec = json.loads(Path(path).read_text())
+            variants.append((f"{rec['controller']} ({Path(path).parent.name})", rec["controller"],
+                             rec["best"]["weights"]))
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            raise SystemExit(f"--record {path}: not a readable tuning record ({type(exc).__name__}: {exc})") from None
     out = {"sets": {}}
     t_start = time.perf_counter()
     for set_name, (scenarios, car) in case_sets(args.sets.split(",")).items():
