@@ -18,10 +18,12 @@ L3 = math.log10(3.0)
 
 
 def lqr_problem_parts() -> tuple[dict, list[TunedParameter]]:
-    """LQR + CA: frequency-shaped LQR (ISO filters) with the ``"qp"`` allocation; 12 log-scaled scalars."""
+    """LQR + CA: frequency-shaped LQR (ISO filters) on the ``"arb-command"`` design model (the ARB commands as
+    states, their rate weighted) with the ``"qp"`` allocation; 13 log-scaled scalars."""
     from . import lqr
 
     base = copy.deepcopy(lqr.THESIS_WEIGHTS)
+    base["model"] = "arb-command"
     base["allocation"] = "qp"
     base["iso"] = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
     base["q1"] = dict(base["q1"], pitch_acc=(3.0, 1.0))
@@ -40,6 +42,8 @@ def lqr_problem_parts() -> tuple[dict, list[TunedParameter]]:
         TunedParameter("R ARB", ("r", "arb", 0), -0.7, 1.3, 0.0),
         TunedParameter("R ARB warp", ("r", "arb_warp", 0), -1.0, 1.7, L3),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
+        # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s (the arb-command model)
+        TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5),
     ]
     return base, params
 

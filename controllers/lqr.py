@@ -15,6 +15,12 @@ roll_rate, pitch_rate: z'', theta'', phi''); Q2 the roll rate high and pitch low
 Two design models (``weights["model"]``):
 
 * ``"thesis"`` (the default): the 14-state car only, as in the thesis.
+* ``"arb-command"``: the car with the two ARB commands as integrator states (16 states [x, u_a]); the inputs
+  are the damper forces and the ARB command *rates* v_a = u_a', and Q1 (3.5) weights that rate
+  (``q1["arb_rate"]``, normalised by the actuator's 20 kN/s) while R's ARB entries move to Q2 on u_a.  The
+  design then knows that the ARB command cannot jump: the tuned thesis-model LQR asks for ARB moves faster than
+  the actuator's rate in 24 % (class C road) to 43 % (class D) of samples (``benchmarks/arb_rate_requests.py``).
+  At run time u_a is integrated from the designed rate and is the command sent after the rate limit.
 * ``"actuator"`` (tried, not used): the car augmented with the first-order actuator lags (20 states [x, F_d, F_a]),
   Q1 also on the ARB force rate F_a', the actuator states estimated at run time from the commands sent.  It made
   things worse: with no Q2 on F_a the ARB force becomes a nearly free, integrator-like state, the quasi-static
@@ -240,12 +246,18 @@ def _car(p: VehicleParams):
 
 
 def design_model(p: VehicleParams, model: str = "thesis"):
-    """(A, B, B_m) of the design model: the car (14 states) or the car with actuator lags (20 states)."""
+    """(A, B, B_m) of the design model: the car (14 states), with the ARB commands (16) or the actuator lags (20)."""
     A, B, Bm, _ = _car(p)
     if model == "thesis":
         return A, B, Bm
+    if model == "arb-command":  # [x, u_a]' = [A x + B_d u_d + B_a u_a + B_m w_m, v_a]
+        Az = np.zeros((16, 16))
+        Az[:14, :14], Az[:14, 14:] = A, B[:, 4:6]
+        Bz = np.zeros((16, 6))
+        Bz[:14, :4], Bz[14:, 4:] = B[:, :4], np.eye(2)
+        return Az, Bz, np.vstack([Bm, np.zeros((2, 2))])
     if model != "actuator":
-        raise ValueError(f"unknown LQR design model {model!r} (use 'thesis' or 'actuator')")
+        raise ValueError(f"unknown LQR design model {model!r} (use 'thesis', 'arb-command' or 'actuator')")
     tau = np.array([p.damper_tau] * 4 + [p.arb_tau] * 2)
     Aa = np.zeros((20, 20))
     Aa[:14, :14] = A
@@ -261,7 +273,7 @@ def design_model(p: VehicleParams, model: str = "thesis"):
 def cost_matrices(p: VehicleParams, weights: dict | None = None):
     """Q1, Q2, R of (3.5), diagonal, normalised as (3.4)."""
     w = _weights(weights)
-    n = 14 if w["model"] == "thesis" else 20
+    n = {"thesis": 14, "arb-command": 16}.get(w["model"], 20)
 
     def q(alpha_xmax):
         a, xm = alpha_xmax
@@ -286,6 +298,11 @@ def cost_matrices(p: VehicleParams, weights: dict | None = None):
     R = np.diag([q(r["damper"])] * 4 + [q(r["arb"])] * 2)
     # opposite front/rear ARB forces (warp) roll the body no more and load the actuators: (F_f - F_r)^2 penalty
     R[4:6, 4:6] += q(r.get("arb_warp", (0.0, 1.0))) * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    if n == 16:  # the ARB force is the state u_a: its R block moves to Q2; Q1 weights its rate v_a = u_a'
+        Q2 = np.pad(Q2, ((0, 2), (0, 2)))
+        Q2[14:, 14:] = R[4:6, 4:6]
+        R[4:6, 4:6] = 0.0
+        d1[14:16] = q(q1["arb_rate"])
     return np.diag(d1), Q2, R
 
 
@@ -332,17 +349,21 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         raise ValueError(f"unknown allocation {w['allocation']!r} (use one of {ALLOCATIONS})")
     A, B, Bm = design_model(params, w["model"])
     Q1, Q2, R = cost_matrices(params, w)
-    filters = iso_filters(w) if w["model"] == "thesis" else []
+    filters = iso_filters(w) if w["model"] in ("thesis", "arb-command") else []
     if filters:
         Aa, Ba, Bma, Qt, Rt, Nt = shaped_problem(A, B, Bm, Q1, Q2, R, filters)
         K, P, E = (np.asarray(v) for v in control.lqr(Aa, Ba, Qt, Rt, Nt))
     else:
         Aa = A
         K, P, E, (Qt, Rt, Nt) = lqr_state_derivative(A, B, Q1, Q2, R)
+    Ac, Bc, Bmc, _ = _car(params)
     if w["feedforward"]:
-        X, U = feedforward_maps(params, A, B, Bm, w["roll_share_front"])
+        X, U = feedforward_maps(params, *((Ac, Bc, Bmc) if w["model"] == "arb-command" else (A, B, Bm)),
+                                w["roll_share_front"])
     else:
-        X, U = np.zeros((A.shape[0], 2)), np.zeros((6, 2))
+        X, U = np.zeros((Ac.shape[0] if w["model"] == "arb-command" else A.shape[0], 2)), np.zeros((6, 2))
+    if w["model"] == "arb-command":  # the equilibrium ARB force is a state; its rate is 0 there
+        X, U = np.vstack([X, U[4:6]]), np.vstack([U[:4], np.zeros((2, 2))])
     nf = Aa.shape[0] - A.shape[0]
     X = np.vstack([X, np.zeros((nf, 2))])  # a steady a_x, a_y leaves the (DC-blocking) ISO filters at rest
     elapsed = time.perf_counter() - started
@@ -365,7 +386,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
     mats = {"K": K, "P": P, "X": X, "U": U, "A": A, "B": B, "Q1": Q1, "Q2": Q2, "R": R,
             "Qt": Qt, "Rt": Rt, "Nt": Nt}
     if filters:
-        Af = Aa[14:, 14:]
+        Af = Aa[A.shape[0]:, A.shape[0]:]
         Bf = np.zeros((nf, 3))  # filter inputs: the three body accelerations
         off = 0
         for _, row, f, _ in filters:
@@ -373,8 +394,9 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
             off += f.nstates
         d = control.ss(Af, Bf, np.eye(nf), np.zeros((nf, 3))).sample(sample_time, method="zoh")
         acc_rows = [1, 3, 5]
-        mats.update({"Af_d": np.asarray(d.A), "Bf_d": np.asarray(d.B), "Ca": A[acc_rows], "Da": B[acc_rows],
-                     "Dma": Bm[acc_rows], "Aa": Aa, "Ba": Ba})
+        # the filters' body accelerations from the car's states and delivered forces (the car rows of any model)
+        mats.update({"Af_d": np.asarray(d.A), "Bf_d": np.asarray(d.B), "Ca": Ac[acc_rows], "Da": Bc[acc_rows],
+                     "Dma": Bmc[acc_rows], "Aa": Aa, "Ba": Ba})
     art = DesignArtifact("lqr-ca", mats, info)
     try:
         cl = linear_closed_loop(art, params)
@@ -415,6 +437,8 @@ class LqrCaController:
         self._n = self._K.shape[1]
         self._nf = int(info.get("n_filter_states", 0))
         self._augmented = info.get("design_model", "thesis") == "actuator"
+        self._arb_command = info.get("design_model", "thesis") == "arb-command"
+        self._nc = 16 if self._arb_command else 14  # car (and ARB command) states before the filter states
         self._allocation = info.get("allocation", "thesis")
         self._boost = float(info.get("damper_boost", 1.0))
         if self._nf:
@@ -426,7 +450,10 @@ class LqrCaController:
         if self._allocation == "qp":
             Rt = np.asarray(m["Rt"], dtype=float)
             self._metric = BoxQp(Rt[:4, :4])
-            self._arb_correction = np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6])
+            # the damper request for the delivered ARB force instead of the one the design assumed: with the
+            # ARB force an input, the Hamiltonian's R~_dd^-1 R~_da; with it a state (arb-command), its gain K_da
+            self._arb_correction = (self._K[:4, 14:16] if self._arb_command
+                                    else np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6]))
         if self._allocation == "qp-joint":
             self._metric6 = BoxQp(np.asarray(m["Rt"], dtype=float))
         p = params
@@ -446,6 +473,7 @@ class LqrCaController:
         self._c_hat = np.full(4, self._c0)
         self._f_hat = np.zeros(2)
         self._x = np.zeros(self._n)
+        self._u_arb = np.zeros(2)  # the ARB commands last sent (the arb-command design's states u_a)
         self._arb_limit.reset()
 
     def step(self, measurements: Sequence[float]) -> list[float]:
@@ -458,15 +486,23 @@ class LqrCaController:
         if self._augmented:
             x[14:18] = (self._c_hat - self._c0) * v
             x[18:20] = self._f_hat
+        if self._arb_command:
+            x[14:16] = self._u_arb
         u = self._U @ wm - self._K @ (x - self._X @ wm)
+        nc = self._nc
         if self._nf:
             # body accelerations of the model with the forces the car delivers now -> ISO filter states
             delivered = np.concatenate([(self._c_hat - self._c0) * v, self._f_hat])
             acc = self._Ca @ x[:14] + self._Da @ delivered + self._Dma @ wm
-            x[14:] = self._Afd @ x[14:] + self._Bfd @ acc
+            x[nc:] = self._Afd @ x[nc:] + self._Bfd @ acc
+        if self._arb_command:  # u[4:6] is the ARB command rate: the request is the integrated command
+            arb_assumed = self._u_arb
+            u[4:6] = self._u_arb + self.sample_time * u[4:6]
+        else:
+            arb_assumed = u[4:6]
         ud = self._boost * u[:4] if self._boost != 1.0 else u[:4]
         if self._allocation == "qp":
-            ud = ud - self._arb_correction @ (self._f_hat - u[4:6])
+            ud = ud - self._arb_correction @ (self._f_hat - arb_assumed)
             f_des = self._c0 * v + ud
             c = qp_damping(f_des.tolist(), v.tolist(), self._metric, self._c_min, self._c_max, c_nominal=self._c0)
             fm = self._f_max
@@ -486,6 +522,7 @@ class LqrCaController:
             defl = (self._corner @ meas[[0, 2, 4]] - meas[6:10]).tolist()
             cmd[:4] = end_stop_damping(cmd[:4], defl, v.tolist(), self._c_max, *self._gaps, self._end_margin)
         cmd[4:6] = self._arb_limit(cmd[4], cmd[5])
+        self._u_arb = np.array(cmd[4:6])
         # actuator model copies (the vehicle's damper lag and ARB lag + limits)
         self._c_hat += self._ad * (np.asarray(cmd[:4]) - self._c_hat)
         for i in range(2):
@@ -498,18 +535,22 @@ class LqrCaController:
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:
     """Linear car (4.8) + first-order actuator lags + the continuous state feedback; CA ideal (dampers active).
 
-    States [x (14), F_d (4), F_a (2), x_f (ISO filters, if any)]; inputs road_z (4), road_v (4), a_x, a_y;
-    outputs the 14 car states, the body accelerations (heave, roll, pitch) and the six commanded forces u.
-    ``params`` may differ from the design parameters (robust-stability grid); the ISO filters are driven by the
-    design model's accelerations with the actuator forces (as the run-time law does).
+    States [x (14), F_d (4), F_a (2), (u_a (2): arb-command design), x_f (ISO filters, if any)]; inputs road_z (4),
+    road_v (4), a_x, a_y; outputs the 14 car states, the body accelerations (heave, roll, pitch) and the six
+    commanded forces u.  ``params`` may differ from the design parameters (robust-stability grid); the ISO filters
+    are driven by the car's accelerations with the actuator forces (as the run-time law does).  In an arb-command
+    design the ARB commands are the integrator states u_a, u_a' = v_a; with the ``"qp"`` allocation the damper
+    rows read the delivered ARB force F_a where the design has u_a (the run-time ARB correction).
     """
     K = np.asarray(artifact.matrices["K"])
     X = np.asarray(artifact.matrices["X"])
     U = np.asarray(artifact.matrices["U"])
     nf = int(artifact.info.get("n_filter_states", 0))
+    arb_command = artifact.info.get("design_model") == "arb-command"
+    na = 2 if arb_command else 0
     A, B, Bm, Bw = _car(params)
     tau = np.array([params.damper_tau] * 4 + [params.arb_tau] * 2)
-    n = 20 + nf
+    n = 20 + na + nf
     Acl = np.zeros((n, n))
     Acl[:14, :14] = A
     Acl[:14, 14:20] = B
@@ -517,27 +558,42 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
     Lam = np.diag(1.0 / tau)
     if K.shape[1] == 20 and not nf:  # actuator-augmented design
         Kx, Xf = K, X
-    else:  # the gain reads the car states (and the filter states), not the actuator states
+    else:  # the gain reads the car states (, the ARB commands) and the filter states, not the actuator states
         Kx = np.hstack([K[:, :14], np.zeros((6, 6)), K[:, 14:]])
         Xf = np.vstack([X[:14], np.zeros((6, 2)), X[14:]])
+    offset = U + Kx @ Xf  # u = -Kx z + offset w_m
+    if arb_command and artifact.info.get("allocation") == "qp":
+        Kx = Kx.copy()
+        Kx[:4, 18:20], Kx[:4, 20:22] = Kx[:4, 20:22].copy(), 0.0
     Bcl = np.zeros((n, 10))
     Bcl[:14, :8] = Bw
     Bcl[:14, 8:] = Bm
+    f0 = 20 + na
     if nf:
-        # continuous filter (A_f, B_f) recovered from the design: the augmented A of the design model
+        m = artifact.matrices
         Af, Bf = _continuous_filters(artifact)
-        Ad_, Bd_, Bmd_ = _car_design(artifact)
-        Acl[20:, 20:] = Af
-        Acl[20:, :14] = Bf @ Ad_[[1, 3, 5]]
-        Acl[20:, 14:20] = Bf @ Bd_[[1, 3, 5]]
-        Bcl[20:, 8:] = Bf @ Bmd_[[1, 3, 5]]
-    # u = -Kx z + (U + Kx Xf) w_m ; F' = Lam (u - F)
-    Acl[14:20, :] += -Lam @ Kx
-    Bcl[14:20, 8:] += Lam @ (U + Kx @ Xf)
-    Ccl = np.vstack([np.eye(14, n), Acl[[1, 3, 5], :], -Kx])
+        Acl[f0:, f0:] = Af
+        Acl[f0:, :14] = Bf @ np.asarray(m["Ca"])
+        Acl[f0:, 14:20] = Bf @ np.asarray(m["Da"])
+        Bcl[f0:, 8:] = Bf @ np.asarray(m["Dma"])
+    # F' = Lam (u - F) (dampers; the ARBs too unless arb-command: F_a' = Lam (u_a - F_a), u_a' = v_a)
+    law = -Kx, offset
+    if arb_command:
+        Acl[14:18, :] += Lam[:4, :4] @ law[0][:4]
+        Bcl[14:18, 8:] += Lam[:4, :4] @ law[1][:4]
+        Acl[18:20, 20:22] += Lam[4:, 4:]
+        Acl[20:22, :] += law[0][4:]
+        Bcl[20:22, 8:] += law[1][4:]
+        Cu = np.vstack([law[0][:4], np.eye(n)[20:22]])
+        Du = np.vstack([law[1][:4], np.zeros((2, 2))])
+    else:
+        Acl[14:20, :] += Lam @ law[0]
+        Bcl[14:20, 8:] += Lam @ law[1]
+        Cu, Du = law
+    Ccl = np.vstack([np.eye(14, n), Acl[[1, 3, 5], :], Cu])
     Dcl = np.zeros((Ccl.shape[0], 10))
     Dcl[14:17] = Bcl[[1, 3, 5]]
-    Dcl[17:, 8:] = U + Kx @ Xf
+    Dcl[17:, 8:] = Du
     from plant.linear_model import DISTURBANCE_NAMES
     from plant.signals import STATE_NAMES
     return control.ss(Acl, Bcl, Ccl, Dcl,
@@ -545,17 +601,9 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
                       outputs=STATE_NAMES + ["heave_acc", "roll_acc", "pitch_acc"]
                       + ["u_damp_fl", "u_damp_fr", "u_damp_rl", "u_damp_rr", "u_arb_front", "u_arb_rear"],
                       states=STATE_NAMES + ["F_damp_fl", "F_damp_fr", "F_damp_rl", "F_damp_rr",
-                                            "F_arb_front", "F_arb_rear"] + [f"iso_{i}" for i in range(nf)],
+                                            "F_arb_front", "F_arb_rear"] + ["u_arb_front", "u_arb_rear"][:na]
+                      + [f"iso_{i}" for i in range(nf)],
                       name="lqr_closed_loop")
-
-
-def _car_design(artifact: DesignArtifact):
-    """(A, B, B_m) of the design model the artifact's filters were driven with (nominal car)."""
-    m = artifact.matrices
-    A, B = np.asarray(m["A"]), np.asarray(m["B"])
-    Bm = np.zeros((A.shape[0], 2))
-    Bm[[1, 3, 5]] = np.asarray(m["Dma"])
-    return A, B, Bm
 
 
 def _continuous_filters(artifact: DesignArtifact):
@@ -574,9 +622,9 @@ def _continuous_filters(artifact: DesignArtifact):
 
 
 def ideal_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> np.ndarray:
-    """A of the closed loop of the 14-state car with the feedback acting instantly (no actuator lags)."""
-    K = np.asarray(artifact.matrices["K"])[:, :14]  # (a frequency-shaped design: the car part of the gain)
-    A, B, _, _ = _car(params)
+    """A of the closed loop of the car (and ARB commands) with the feedback acting instantly (no actuator lags)."""
+    A, B, _ = design_model(params, "arb-command" if artifact.info.get("design_model") == "arb-command" else "thesis")
+    K = np.asarray(artifact.matrices["K"])[:, :A.shape[0]]  # (a frequency-shaped design: the car part of the gain)
     return A - B @ K
 
 

@@ -22,10 +22,16 @@ def params():
     return load_params()
 
 
-@pytest.fixture(scope="module", params=["tuned", "thesis"])
+#: a fixed arb-command variant of the shipped weights (the ARB commands as states, their rate weighted)
+ARB_COMMAND = {"model": "arb-command", "q1": {"arb_rate": (0.1, 2.0e4)}}
+
+
+@pytest.fixture(scope="module", params=["tuned", "thesis", "arb-command"])
 def artifact(request, params):
-    """The shipped default design (tuned, frequency-shaped, "qp" allocation) and the thesis-structure one."""
-    return lqr.design(params) if request.param == "tuned" else lqr.design(params, weights=lqr.THESIS_WEIGHTS)
+    """The shipped default design (tuned, frequency-shaped, "qp" allocation), the thesis-structure one and an
+    arb-command variant of the default."""
+    weights = {"tuned": None, "thesis": lqr.THESIS_WEIGHTS, "arb-command": ARB_COMMAND}[request.param]
+    return lqr.design(params, weights=weights)
 
 
 def _design_model(artifact):
@@ -76,13 +82,18 @@ def test_tuned_design_is_frequency_shaped_with_the_qp_allocation(params):
 
 def test_feedforward_equilibrium_has_zero_roll(params, artifact):
     A, B = artifact.matrices["A"], artifact.matrices["B"]
-    X, U = artifact.matrices["X"][:14], artifact.matrices["U"]
-    assert np.all(artifact.matrices["X"][14:] == 0.0)  # the DC-blocking ISO filters rest in a steady a_y
+    n = A.shape[0]
+    X, U = artifact.matrices["X"][:n], artifact.matrices["U"]
+    assert np.all(artifact.matrices["X"][n:] == 0.0)  # the DC-blocking ISO filters rest in a steady a_y
     _, _, Bm = lqr.design_model(params, artifact.info["design_model"])
     for j in range(2):
         np.testing.assert_allclose(A @ X[:, j] + B @ U[:, j] + Bm[:, j], 0.0, atol=1e-9)
     assert abs(X[2, 1]) < 1e-12  # a_y: roll-free equilibrium
-    assert U[4, 1] > 0 and U[5, 1] > 0  # a_y > 0 rolls left up; F_arb > 0 pulls the left corners down
+    # a_y > 0 rolls left up; F_arb > 0 pulls the left corners down (an input, or the arb-command model's state)
+    arb = X[14:16, 1] if artifact.info["design_model"] == "arb-command" else U[4:6, 1]
+    assert arb[0] > 0 and arb[1] > 0
+    if artifact.info["design_model"] == "arb-command":
+        assert np.all(U[4:6] == 0.0)  # in an equilibrium the ARB command does not move
 
 
 def test_step_returns_six_commands_within_limits(params, artifact):
@@ -134,3 +145,61 @@ def test_nonlinear_two_bumps_improves_roll(params, artifact):
 
     assert rms(res["roll"]) < rms(ref["roll"])
     assert rms(res["roll_rate"]) < rms(ref["roll_rate"])
+
+
+def test_arb_command_model_weights_the_command_rate(params):
+    """The arb-command model: u_a' = v_a, Q1 (3.5) on v_a, R's ARB block moved to Q2 on the state u_a."""
+    art = lqr.design(params, weights=ARB_COMMAND)
+    m = art.matrices
+    A, B = m["A"], m["B"]
+    assert A.shape == (16, 16) and np.all(A[14:] == 0.0) and np.all(B[14:, 4:] == np.eye(2))
+    assert np.all(B[14:, :4] == 0.0) and np.all(B[:14, 4:] == 0.0)
+    car = lqr.design_model(params, "thesis")
+    np.testing.assert_array_equal(A[:14, 14:], car[1][:, 4:6])  # the ARB force acts on the car as before
+    thesis_r = lqr.cost_matrices(params, dict(ARB_COMMAND, model="thesis"))[2]
+    np.testing.assert_allclose(m["Q2"][14:, 14:], thesis_r[4:, 4:], rtol=1e-12)
+    assert np.all(m["R"][4:, 4:] == 0.0)
+    np.testing.assert_allclose(m["Q1"][14:, 14:], np.eye(2) * (0.1 / 2.0e4) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(m["Rt"][4:, 4:], np.eye(2) * (0.1 / 2.0e4) ** 2, rtol=1e-12)
+
+
+def test_arb_command_law_sends_the_integrated_rate(params):
+    """Run time: the ARB command is the previous command plus T times the designed rate v_a = -K (xi - X w_m)."""
+    art = lqr.design(params, weights=ARB_COMMAND)
+    law = lqr.LqrCaController(art, params)
+    K, X = art.matrices["K"], art.matrices["X"]
+    rng = np.random.default_rng(3)
+    previous = np.zeros(2)
+    xf = np.zeros(K.shape[1] - 16)
+    for _ in range(5):
+        meas = rng.normal(size=len(MEASUREMENTS)) * 1e-4  # small: the command moves less than the rate limit
+        xi = np.concatenate([meas[:14], previous, xf])
+        rate = -(K @ (xi - X @ meas[18:20]))[4:6]
+        cmd = law.step(meas)
+        np.testing.assert_allclose(cmd[4:6], previous + law.sample_time * rate, rtol=1e-12, atol=1e-12)
+        assert np.all(np.abs(np.subtract(cmd[4:6], previous)) < params.arb_force_rate_max * law.sample_time)
+        previous = np.array(cmd[4:6])
+        xf = law._x[16:].copy()
+
+
+def test_arb_command_design_asks_for_fewer_moves_beyond_the_actuator_rate(params):
+    """2 s of the class D road: the share of samples whose ARB request (before the command rate limit) moves
+    faster than 20 kN/s.  The thesis model's LQR asks for such moves often; with the rate weighted at the
+    actuator's limit (alpha 1 on 20 kN/s) the arb-command design (nearly) never does."""
+    scen = load_scenario(SCENARIO_DIR / "iso8608-d-40.toml")
+    share = {}
+    for model in ("thesis", "arb-command"):
+        weights = {"model": model, "q1": {"arb_rate": (1.0, 2.0e4)}}
+        law = lqr.LqrCaController(lqr.design(params, weights=weights), params)
+        limit, requests = law._arb_limit, []
+
+        def spy(front, rear, limit=limit, requests=requests):
+            requests.append((front, rear))
+            return limit(front, rear)
+
+        law._arb_limit = spy
+        law._arb_limit.reset = limit.reset
+        simulate_closed_loop(law, scen, params, stop_time=2.0)
+        rate = np.abs(np.diff(np.array(requests), axis=0)) / law.sample_time
+        share[model] = float((rate > params.arb_force_rate_max).mean())
+    assert share["thesis"] > 0.2 and share["arb-command"] < 0.01, share

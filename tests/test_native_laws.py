@@ -46,6 +46,10 @@ CASES = {
         "r": {"arb": (1.0, 3095.0), "arb_warp": (3.0, 3095.0)}}),
     "lqr thesis CA, ISO filters": ("lqr-ca", {"allocation": "thesis", "iso": ISO}),
     "lqr thesis weights": ("lqr-ca", {}),
+    "lqr arb-command model, qp, ISO filters": ("lqr-ca", {
+        "model": "arb-command", "allocation": "qp", "iso": ISO, "q1": {**lqr.THESIS_WEIGHTS["q1"],
+                                                                     "arb_rate": (0.1, 2.0e4)}}),
+    "lqr arb-command model, thesis CA": ("lqr-ca", {"model": "arb-command"}),
     "hinf qp, ISO weights, boost": ("hinf-ca", {"heave_weighting": "iso", "roll_acc_weighting": "iso",
                                                 "pitch_acc_scale": 1.0, "allocation": "qp", "damper_boost": 1.5}),
 }

@@ -99,16 +99,38 @@ def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words)
     assert not out.exists()
 
 
-def test_a_warm_start_begins_at_the_record_s_best_point():
-    """--start: each parameter starts at the shipped record's best x (clipped into its bounds), and the warm
-    problem has its own fingerprint (its state is never mixed with a cold run's)."""
+def test_a_warm_start_begins_at_the_record_s_best_point(tmp_path):
+    """--start: each parameter the record tuned starts at its best x (clipped into its bounds), one it did not
+    tune keeps the problem's start, and the warm problem has its own fingerprint (its state is never mixed with
+    a cold run's)."""
     from controllers import comfort
     from cosim.study.tune import warm_start
 
     record = ROOT / "controllers" / "tuned" / "lqr-ca.json"
-    best = json.loads(record.read_text())["best"]["x"]
+    rec = json.loads(record.read_text())
+    # the record with its last parameter left out: a problem grown by one scalar since
+    partial = dict(rec, parameters=rec["parameters"][:-1], best=dict(rec["best"], x=rec["best"]["x"][:-1]))
+    path = tmp_path / "partial.json"
+    path.write_text(json.dumps(partial))
     cold = comfort.problem("lqr-ca", {}, ["two-bumps"])
-    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), record)
-    assert [p.start for p in warm.parameters] == [min(max(x, p.lower), p.upper) for x, p in zip(best, cold.parameters)]
+    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), path)
+    best = dict(zip([p["name"] for p in partial["parameters"]], partial["best"]["x"]))
+    expected = [min(max(best[p.name], p.lower), p.upper) if p.name in best else p.start for p in cold.parameters]
+    assert [p.start for p in warm.parameters] == expected
+    assert warm.parameters[-1].start == cold.parameters[-1].start  # not in the record: its own start
     assert [p.start for p in warm.parameters] != [p.start for p in cold.parameters]
     assert warm.fingerprint() != cold.fingerprint()
+
+
+def test_a_warm_start_refuses_a_record_with_a_parameter_the_problem_lacks(tmp_path):
+    from controllers import comfort
+    from cosim.master.errors import ConfigurationError
+    from cosim.study.tune import warm_start
+
+    rec = json.loads((ROOT / "controllers" / "tuned" / "lqr-ca.json").read_text())
+    extra = dict(rec["parameters"][0], name="a scalar nobody tunes")
+    odd = dict(rec, parameters=rec["parameters"] + [extra], best=dict(rec["best"], x=rec["best"]["x"] + [0.0]))
+    path = tmp_path / "odd.json"
+    path.write_text(json.dumps(odd))
+    with pytest.raises(ConfigurationError, match="a scalar nobody tunes"):
+        warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), path)

@@ -127,15 +127,16 @@ def run_tune(args: argparse.Namespace) -> int:
 
 
 def warm_start(problem, record: str | Path):
-    """``problem`` started at the best point of an earlier tuning ``record`` (a JSON file) of the same parameters.
+    """``problem`` started at the best point of an earlier tuning ``record`` (a JSON file) of the same controller.
 
-    Each start is the record's best ``x``, clipped into the parameter's bounds.  The starts are part of the
-    problem's fingerprint, so a warm-started run keeps its own resumable state.
+    Each parameter the record tuned starts at the record's best ``x`` (clipped into the parameter's bounds); a
+    parameter the record did not have (a problem grown by one scalar) keeps its own start.  The starts are part
+    of the problem's fingerprint, so a warm-started run keeps its own resumable state.
 
     Raises
     ------
     ConfigurationError
-        The file is not a tuning record, or it tuned another controller or other parameters.
+        The file is not a tuning record, or it tuned another controller or a parameter the problem does not have.
     """
     import dataclasses
 
@@ -150,10 +151,13 @@ def warm_start(problem, record: str | Path):
             from None
     if controller != problem.controller:
         raise ConfigurationError(f"--start: {path} tuned {controller!r}, not {problem.controller!r}")
-    if names != [p.name for p in problem.parameters] or len(x) != len(names):
-        raise ConfigurationError(f"--start: {path} tuned other parameters than {problem.controller!r}'s problem")
-    problem.parameters = [dataclasses.replace(p, start=min(max(xi, p.lower), p.upper))
-                          for p, xi in zip(problem.parameters, x)]
+    unknown = sorted(set(names) - {p.name for p in problem.parameters})
+    if unknown or len(x) != len(names):
+        raise ConfigurationError(f"--start: {path} tuned parameters {problem.controller!r}'s problem does not have: "
+                                 f"{', '.join(unknown) or 'x and parameters differ in length'}")
+    best = dict(zip(names, x))
+    problem.parameters = [dataclasses.replace(p, start=min(max(best[p.name], p.lower), p.upper))
+                          if p.name in best else p for p in problem.parameters]
     return problem
 
 

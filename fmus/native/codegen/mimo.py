@@ -188,11 +188,14 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     law = LqrCaController(artifact, params)
     if law._augmented:
         raise NotImplementedError("lqr-ca: the actuator-augmented design (20 states) has no native generator")
+    # the arb-command design (ARB commands as states) is generated: its states u_a are the commands last sent
     if law._allocation not in ("thesis", "qp"):
         raise NotImplementedError(f"lqr-ca: no native generator for the allocation {law._allocation!r}")
-    n, nf = law._n, law._nf
+    n, nf, nc = law._n, law._nf, law._nc
     qp = law._allocation == "qp"
-    consts = (f"#define NX {n} /* controller state: 14 car states + {nf} ISO filter states */\n"
+    arb_command = law._arb_command
+    consts = (f"#define NX {n} /* controller state: {nc} car (+ ARB command) states + {nf} ISO filter states */\n"
+              f"#define NC {nc} /* states before the ISO filter states */\n"
               f"#define NF {max(nf, 1)} /* ISO filter states (array size; {nf} used) */\n"
               f"#define HAVE_FILTERS {1 if nf else 0}\n#define QP_ALLOCATION {1 if qp else 0}\n"
               + c_array("K", law._K, "state feedback gain K, u = U w_m - K (xi - X w_m) (lqr.design, (3.5))")
@@ -203,6 +206,8 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + c_scalar("AA", law._aa, "1 - exp(-T / tau_arb): the ARB force lag over one sample")
               + c_scalar("RATE_STEP", law._rate_step, "ARB force rate limit times the sample time [N]")
               + arb_rate_limit(law._arb_limit))
+    if arb_command:
+        consts += c_scalar("SAMPLE_TIME", law.sample_time, "controller sample time T [s] (ARB command integration)")
     if nf:
         consts += (c_array("AFD", law._Afd, "ISO filters, ZOH: x_f+ = Afd x_f + Bfd a (W_k heave, W_e roll/pitch)")
                    + c_array("BFD", law._Bfd, "Bfd (inputs: heave, roll, pitch acceleration)")
@@ -211,7 +216,8 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
     if qp:
         consts += (_qp_constants(law._metric)
-                   + c_array("ARB_CORR", law._arb_correction, "R~_dd^-1 R~_da: dampers make up the ARB force gap"))
+                   + c_array("ARB_CORR", law._arb_correction, "dampers make up the ARB force gap: R~_dd^-1 R~_da, "
+                             "or K_da when the ARB force is a state (arb-command)"))
     guard = law._end_margin > 0.0
     if guard:
         consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
@@ -221,21 +227,23 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     fields = [f"double xf[{max(nf, 1)}]; /* ISO filter states (NF) */",
               "double c_hat[4]; /* damper coefficient estimates */",
               "double f_hat[2]; /* ARB force estimates */", ARB_RATE_FIELD]
+    if arb_command:
+        fields.append("double u_arb[2]; /* ARB commands last sent: the arb-command design's states u_a */")
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
     int i;
     for (i = 0; i < NF; i++) s->xf[i] = 0.0;
     for (i = 0; i < 4; i++) s->c_hat[i] = lim->c_nominal;
     s->f_hat[0] = s->f_hat[1] = 0.0;
-""" + ARB_RATE_RESET + r"""
+""" + ("    s->u_arb[0] = s->u_arb[1] = 0.0;\n" if arb_command else "") + ARB_RATE_RESET + r"""
 }
 
-/* Stage 1: u = U w_m - K (xi - X w_m), xi = [the 14 measured states, the ISO filter states]. */
+/* Stage 1: u = U w_m - K (xi - X w_m), xi = [the 14 measured states, (the ARB commands,) the ISO filter states]. */
 static void state_feedback(const LawState *s, const double *y, double u[6]) {
     double xi[NX], e[NX], kx[6], uw[6], xw[NX];
     const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
     int i;
     for (i = 0; i < 14; i++) xi[i] = y[i];
-    for (i = 14; i < NX; i++) xi[i] = s->xf[i - 14];
+""" + ("    xi[14] = s->u_arb[0];\n    xi[15] = s->u_arb[1];\n" if arb_command else "") + r"""    for (i = NC; i < NX; i++) xi[i] = s->xf[i - NC];
     mat_vec(NX, 2, &X[0][0], wm, xw);
     for (i = 0; i < NX; i++) e[i] = xi[i] - xw[i];
     mat_vec(6, NX, &K[0][0], e, kx);
@@ -283,12 +291,19 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
 """
     if nf:
         body += "    iso_filters(s, y, lim);\n"
+    if arb_command:
+        body += r"""    /* arb-command: f[4], f[5] are the ARB command rates; the request is the integrated command */
+    f[4] = s->u_arb[0] + SAMPLE_TIME * f[4];
+    f[5] = s->u_arb[1] + SAMPLE_TIME * f[5];
+"""
     body += "    for (p = 0; p < 4; p++) ud[p] = " + ("BOOST * f[p]" if law._boost != 1.0 else "f[p]") + ";\n"
     if qp:
+        # the ARB force the damper request assumed: the design's state u_a (arb-command) or the LQR's request
+        assumed = ("s->u_arb[0]", "s->u_arb[1]") if arb_command else ("f[4]", "f[5]")
         body += r"""    {   /* Stage 3 ("qp"): dampers make up the ARB force not delivered, forces closest in R~ */
         double gap[2], corr[4];
-        gap[0] = s->f_hat[0] - f[4];
-        gap[1] = s->f_hat[1] - f[5];
+        gap[0] = s->f_hat[0] - ASSUMED_FRONT;
+        gap[1] = s->f_hat[1] - ASSUMED_REAR;
         mat_vec(4, 2, &ARB_CORR[0][0], gap, corr);
         for (p = 0; p < 4; p++) ud[p] = ud[p] - corr[p];
         for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
@@ -296,7 +311,7 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         u[4] = clip(f[4], -lim->f_max, lim->f_max);
         u[5] = clip(f[5], -lim->f_max, lim->f_max);
     }
-"""
+""".replace("ASSUMED_FRONT", assumed[0]).replace("ASSUMED_REAR", assumed[1])
     else:
         body += r"""    /* Stage 3 (thesis): CA1 + CA2 */
     for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
@@ -316,7 +331,10 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         }
     }
 """
-    body += "    limit_arb_rate(u + 4, s->arb_prev);\n    actuator_models(s, u, lim);\n}\n"
+    body += "    limit_arb_rate(u + 4, s->arb_prev);\n"
+    if arb_command:
+        body += "    s->u_arb[0] = u[4];\n    s->u_arb[1] = u[5];\n"
+    body += "    actuator_models(s, u, lim);\n}\n"
     src = HELPERS + MAT_VEC + "\n"
     if qp:
         src += ALLOCATION.splitlines()[0] + "\n\n" + consts + "\n" + BOX_QP + "\n"
