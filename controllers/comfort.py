@@ -17,13 +17,16 @@ DEG = math.pi / 180.0
 L3 = math.log10(3.0)
 
 
-def lqr_problem_parts() -> tuple[dict, list[TunedParameter]]:
-    """LQR + CA: frequency-shaped LQR (ISO filters) on the ``"arb-command"`` design model (the ARB commands as
-    states, their rate weighted) with the ``"qp"`` allocation; 13 log-scaled scalars."""
+def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]]:
+    """LQR + CA: frequency-shaped LQR (ISO filters) with the ``"qp"`` allocation; 12 log-scaled scalars.
+
+    ``model="arb-command"`` (the ARB commands as design states, their rate weighted; tried, not shipped:
+    ``benchmarks/results/lqr-arb-command.md``) adds a 13th, the Q1 weight on the ARB command rate.
+    """
     from . import lqr
 
     base = copy.deepcopy(lqr.THESIS_WEIGHTS)
-    base["model"] = "arb-command"
+    base["model"] = model
     base["allocation"] = "qp"
     base["iso"] = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
     base["q1"] = dict(base["q1"], pitch_acc=(3.0, 1.0))
@@ -42,9 +45,9 @@ def lqr_problem_parts() -> tuple[dict, list[TunedParameter]]:
         TunedParameter("R ARB", ("r", "arb", 0), -0.7, 1.3, 0.0),
         TunedParameter("R ARB warp", ("r", "arb_warp", 0), -1.0, 1.7, L3),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
-        # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s (the arb-command model)
-        TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5),
     ]
+    if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
+        params.append(TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5))
     return base, params
 
 
@@ -74,11 +77,14 @@ def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 
 
-def problem(controller: str, reference: dict, scenarios, car: dict | None = None):
-    """The :class:`TuningProblem` of a controller with the given reference and training scenarios."""
+def problem(controller: str, reference: dict, scenarios, car: dict | None = None, **options):
+    """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
+
+    ``options`` go to the controller's problem parts (``model=`` for ``lqr-ca``).
+    """
     from .tuning import TuningProblem
 
-    base, params = PROBLEMS[controller]()
+    base, params = PROBLEMS[controller](**options)
     return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}))
 
 

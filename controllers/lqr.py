@@ -19,8 +19,12 @@ Two design models (``weights["model"]``):
   are the damper forces and the ARB command *rates* v_a = u_a', and Q1 (3.5) weights that rate
   (``q1["arb_rate"]``, normalised by the actuator's 20 kN/s) while R's ARB entries move to Q2 on u_a.  The
   design then knows that the ARB command cannot jump: the tuned thesis-model LQR asks for ARB moves faster than
-  the actuator's rate in 24 % (class C road) to 43 % (class D) of samples (``benchmarks/arb_rate_requests.py``).
-  At run time u_a is integrated from the designed rate and is the command sent after the rate limit.
+  the actuator's rate in 23 % (class C road) to 39 % (class D) of samples (``benchmarks/arb_rate_requests.py``;
+  Skyhook, ADD, SH-ADD under 1 %).  At run time u_a is integrated from the designed rate and is the command sent
+  after the rate limit.  Tried, not shipped (``benchmarks/results/lqr-arb-command.md``): the rate weight brings
+  the random-road W_e roll towards the baselines but moves the one-sided bump's roll from the ARBs to damper
+  forces the semi-active dampers cannot deliver, and a CMA-ES run on this model (100 evaluations) stayed above
+  the shipped thesis-model score.
 * ``"actuator"`` (tried, not used): the car augmented with the first-order actuator lags (20 states [x, F_d, F_a]),
   Q1 also on the ARB force rate F_a', the actuator states estimated at run time from the commands sent.  It made
   things worse: with no Q2 on F_a the ARB force becomes a nearly free, integrator-like state, the quasi-static

@@ -89,6 +89,8 @@ def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_p
     (["--controller", "lqr-ca", "--workers", "0"], "--workers"),
     (["--controller", "hinf-ca", "--start", "controllers/tuned/lqr-ca.json"], "tuned 'lqr-ca', not 'hinf-ca'"),
     (["--controller", "lqr-ca", "--start", "pyproject.toml"], "not a readable tuning record"),
+    (["--controller", "hinf-ca", "--design-model", "arb-command"], "only lqr-ca has a choice of design model"),
+    (["--controller", "lqr-ca", "--design-model", "actuator"], "--design-model"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"
@@ -134,3 +136,15 @@ def test_a_warm_start_refuses_a_record_with_a_parameter_the_problem_lacks(tmp_pa
     path.write_text(json.dumps(odd))
     with pytest.raises(ConfigurationError, match="a scalar nobody tunes"):
         warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), path)
+
+
+def test_the_arb_command_problem_adds_the_rate_weight_to_the_lqr_problem():
+    """``--design-model arb-command``: the same twelve scalars on the arb-command model, plus its rate weight."""
+    from controllers import comfort
+
+    thesis = comfort.problem("lqr-ca", {}, ["two-bumps"])
+    arb = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-command")
+    assert thesis.base_weights["model"] == "thesis" and arb.base_weights["model"] == "arb-command"
+    assert [p.name for p in arb.parameters] == [p.name for p in thesis.parameters] + ["Q1 ARB command rate"]
+    assert arb.parameters[-1].path == ("q1", "arb_rate", 0)
+    assert arb.fingerprint() != thesis.fingerprint()

@@ -108,6 +108,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sigma0", type=float, default=0.25,
                    help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
+    p.add_argument("--design-model", default=None, choices=["thesis", "arb-command"],
+                   help="lqr-ca only: the LQR design model searched (default thesis; arb-command adds the ARB "
+                        "command-rate weight)")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller and "
                         "parameters (OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json)")
@@ -122,7 +125,7 @@ def run_tune(args: argparse.Namespace) -> int:
     """Run ``cosim tune`` with parsed ``args`` (:func:`add_arguments`); returns the exit code."""
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
-                    scheduler=args.scheduler, start=args.start)
+                    scheduler=args.scheduler, start=args.start, design_model=args.design_model)
     return 0
 
 
@@ -171,7 +174,7 @@ def _progress(total: int, initial: int):
 def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str] | None = None,
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
-                    log: Callable[[str], None] | None = None) -> dict:
+                    design_model: str | None = None, log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -192,6 +195,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         Address of an existing Dask scheduler instead of a local cluster (``tcp://host:8786``).
     start
         A tuning record to warm-start from (:func:`warm_start`); default the problem's own start point.
+    design_model
+        ``lqr-ca`` only: the LQR design model of the problem (:func:`controllers.comfort.lqr_problem_parts`),
+        ``"thesis"`` (default) or ``"arb-command"``.
     log
         Receives one line per generation (default: stderr).
 
@@ -216,6 +222,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if controller not in comfort.PROBLEMS:
         raise ConfigurationError(f"--controller: {controller!r} has no tuning problem; tunable: "
                                  f"{', '.join(sorted(comfort.PROBLEMS))}")
+    if design_model is not None and controller != "lqr-ca":
+        raise ConfigurationError(f"--design-model: only lqr-ca has a choice of design model, not {controller!r}")
     if not 1 <= budget <= MAX_BUDGET:
         raise ConfigurationError(f"--budget: {budget} is outside 1..{MAX_BUDGET}")
     if not 2 <= popsize <= MAX_POPSIZE:
@@ -238,7 +246,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
             raise ConfigurationError(f"{state_file}: not a tuning state ({exc}); remove it or use another --out") \
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
-    problem = comfort.problem(controller, {}, entries)  # the reference joins below; the fingerprint omits it
+    options = {"model": design_model} if design_model is not None else {}
+    problem = comfort.problem(controller, {}, entries, **options)  # the reference joins below (not fingerprinted)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)

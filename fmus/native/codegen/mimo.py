@@ -243,7 +243,8 @@ static void state_feedback(const LawState *s, const double *y, double u[6]) {
     const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
     int i;
     for (i = 0; i < 14; i++) xi[i] = y[i];
-""" + ("    xi[14] = s->u_arb[0];\n    xi[15] = s->u_arb[1];\n" if arb_command else "") + r"""    for (i = NC; i < NX; i++) xi[i] = s->xf[i - NC];
+""" + ("    xi[14] = s->u_arb[0];\n    xi[15] = s->u_arb[1];\n" if arb_command else "") \
+        + r"""    for (i = NC; i < NX; i++) xi[i] = s->xf[i - NC];
     mat_vec(NX, 2, &X[0][0], wm, xw);
     for (i = 0; i < NX; i++) e[i] = xi[i] - xw[i];
     mat_vec(6, NX, &K[0][0], e, kx);
