@@ -131,7 +131,7 @@ def tuning_times(controllers) -> dict:
     return out
 
 
-def print_set(name, results, ref, scenarios, labels):
+def print_set(name, results, ref, scenarios, labels, runs):
     print(f"\n## {name}\n")
     names = [ev.scenario_name(s) for s in scenarios]
     head = "| scenario | metric | passive | best baseline | " + " | ".join(labels) + " |"
@@ -161,6 +161,38 @@ def print_set(name, results, ref, scenarios, labels):
               f"{r['T5_fmvss126_pass']} | {'ok' if r['T5_hard_ok'] else '; '.join(r['hard'])} |")
     t2 = any(results[lab]["T2_vertical_le_skyhook_all_roads"] for lab in labels)
     print(f"\nT2 (>= 1 MIMO controller with W_k <= Skyhook on every ISO 8608 road): {'pass' if t2 else 'FAIL'}")
+    print_stop_contacts(runs, ref, names)
+
+
+def print_stop_contacts(runs: dict, ref: dict, names) -> None:
+    """Peak compression / rebound of every law where any law (MIMO or reference) passes a stop's gap: the
+    reference laws' own contacts are the context of a MIMO law's."""
+    laws = dict(runs)
+    laws.update({n: ref[n] for n in ("passive",) + ev.BASELINE_NAMES})
+
+    def peaks(m):
+        ex = m.get("extra") if isinstance(m, dict) else None
+        return None if not ex else (ex["max_compression_m"], ex["max_rebound_m"],
+                                    ex["bump_gap_compression_m"], ex["bump_gap_rebound_m"])
+
+    rows = [s for s in names if any((p := peaks(law.get(s, {}))) and (p[0] > p[2] or p[1] > p[3])
+                                    for law in laws.values())]
+    if not rows:
+        print("\nNo law passes a bump-stop gap on this set.")
+        return
+    print("\nPeak compression / rebound [m] where a law passes a bump-stop gap (* past the gap):\n")
+    print("| scenario | gaps | " + " | ".join(laws) + " |")
+    print("|" + "---|" * (2 + len(laws)))
+    for s in rows:
+        cells, gaps = [], ""
+        for law in laws.values():
+            p = peaks(law.get(s, {}))
+            if p is None:
+                cells.append("-")
+                continue
+            gaps = f"{p[2]:.3f} / {p[3]:.3f}"
+            cells.append(f"{p[0]:.3f} / {p[1]:.3f}" + (" *" if p[0] > p[2] or p[1] > p[3] else ""))
+        print(f"| {s} | {gaps} | " + " | ".join(cells) + " |")
 
 
 def main() -> None:
@@ -196,7 +228,8 @@ def main() -> None:
             checks[lab] = check(r["runs"], ref, scenarios)
             checks[lab]["design"] = r["design"]
         print_set(f"{set_name} ({len(scenarios)} scenarios" + (", car mass/Ixx/Iyy x 1.15)" if car else ")"),
-                  checks, ref, scenarios, [v[0] for v in variants])
+                  checks, ref, scenarios, [v[0] for v in variants],
+                  runs={lab: r["runs"] for (lab, _, _), r in zip(variants, results)})
         out["sets"][set_name] = checks
     syn = synthesis_times(controllers)
     tun = tuning_times(controllers)
