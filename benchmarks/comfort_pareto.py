@@ -1,6 +1,7 @@
 """Evidence for what the tuner could reach: the W_k / W_e trade-off of every evaluated candidate vs the baselines.
 
     .venv/bin/python benchmarks/comfort_pareto.py [--state build/comfort/tune-lqr-ca.json] [--out benchmarks/results]
+        [--name NAME]
 
 From a tuning state file (every candidate's ISO values on the training scenarios) it plots, for the candidates
 without a hard penalty, the mean ratio to the best baseline of W_k vertical against that of W_e roll (one point
@@ -49,6 +50,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--state", default=str(ROOT / "build" / "comfort" / "tune-lqr-ca.json"))
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results"))
+    ap.add_argument("--name", default=None, help="figure OUT/pareto-NAME.png (default: the tuned controller)")
     args = ap.parse_args()
     state = json.loads(Path(args.state).read_text())["record"]
     scenarios = state["scenarios"]
@@ -112,7 +114,7 @@ def main() -> None:
     ax2.legend(loc="upper right", fontsize=8)
     ax2.grid(alpha=0.3)
     fig.tight_layout()
-    out = Path(args.out) / f"pareto-{state['controller']}.png"
+    out = Path(args.out) / f"pareto-{args.name or state['controller']}.png"
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)
     print(f"\nwrote {out}")

@@ -20,6 +20,7 @@ two worker processes: the pluggable ``evaluate(list_of_specs) -> list_of_results
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import math
@@ -304,13 +305,32 @@ def _single_thread_blas() -> None:
 # ---------------------------------------------------------------------------------------------------------
 # reference: passive car and the four baselines
 # ---------------------------------------------------------------------------------------------------------
+#: the code a reference run depends on (the car, the scenarios, the baselines and passive laws, the closed loop,
+#: the metrics): a change there must not reuse a cached reference
+_REFERENCE_SOURCES = ("plant", "controllers", "cosim/study")
+
+
+@functools.lru_cache(maxsize=1)
+def reference_code_digest() -> str:
+    """Hash of every ``.py`` / ``.toml`` file the reference runs depend on (:data:`_REFERENCE_SOURCES`; the
+    designed controllers' artifacts and tuning records are data of other laws and left out)."""
+    root = Path(__file__).resolve().parents[1]
+    h = hashlib.sha256()
+    for folder in _REFERENCE_SOURCES:
+        for path in sorted((root / folder).rglob("*")):
+            if path.suffix in (".py", ".toml") and "tuned" not in path.parts and "designs" not in path.parts:
+                h.update(str(path.relative_to(root)).encode())
+                h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
 def _reference_key(scenarios: Iterable, car: dict | None) -> str:
     from dataclasses import asdict
 
     from .baselines import DEFAULT_GAINS
 
     payload = {"scenarios": [e if isinstance(e, str) else e["toml"] for e in scenarios], "car": car or {},
-               "gains": asdict(DEFAULT_GAINS), "params": asdict(load_params())}
+               "gains": asdict(DEFAULT_GAINS), "params": asdict(load_params()), "code": reference_code_digest()}
     return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 

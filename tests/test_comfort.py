@@ -61,3 +61,24 @@ def test_a_candidate_spec_is_designed_checked_and_run():
     assert m["extra"]["command_violations"] == 0 and m["extra"]["finite"]
     assert m["constraint"]["active_force_violations"] == 0  # the semi-active constraint on the car
     assert 0 < m["iso2631"]["vertical_acc_wk_m_s2"] < 1.0
+
+
+def test_a_cached_reference_is_keyed_by_the_code_it_ran(tmp_path, monkeypatch):
+    """A reference computed by other code (the baselines, the car, the metrics) is not reused: the cache key holds
+    a digest of those sources, so the file a changed law would read is another one."""
+    scenarios = ["two-bumps"]
+    key = ev._reference_key(scenarios, None)
+    assert key == ev._reference_key(scenarios, None)  # deterministic
+    monkeypatch.setattr(ev, "reference_code_digest", lambda: "0000000000000000")
+    assert ev._reference_key(scenarios, None) != key
+    # and reference() reads only the file of its own key
+    stale = tmp_path / f"reference-{key}.json"
+    stale.write_text('{"passive": {}}')
+    calls = []
+
+    def evaluate(specs):
+        calls.append(len(specs))
+        return [{"runs": {"two-bumps": {"stub": True}}} for _ in specs]
+
+    out = ev.reference(scenarios, cache_dir=tmp_path, evaluate=evaluate)
+    assert calls == [5] and out["passive"] == {"two-bumps": {"stub": True}}
