@@ -112,8 +112,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="lqr-ca only: the LQR design model searched (default thesis; arb-command adds the ARB "
                         "command-rate weight)")
     p.add_argument("--start", default=None, metavar="RECORD",
-                   help="warm start: begin at the best point of a tuning record of the same controller and "
-                        "parameters (OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json)")
+                   help="warm start: begin at the best point of a tuning record of the same controller "
+                        "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
+                        "the record did not tune keeps its own start")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=int, default=None,
                        help="worker processes of a local Dask cluster (default: the machine's cores)")
