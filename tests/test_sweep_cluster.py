@@ -70,8 +70,16 @@ def _sweep_command(*args) -> list[str]:
     return [sys.executable, "-m", "cosim", "sweep", *[str(a) for a in args]]
 
 
+#: starts the sweep with SIGINT at its default, as a foreground command in a terminal has it: a test run launched in
+#: the background of a non-interactive shell inherits SIGINT ignored (pytest-xdist's workers pass that on), and a
+#: child that ignores SIGINT never sees the Ctrl-C the test sends
+_AS_IN_A_TERMINAL = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_DFL); "
+                     "os.execv(sys.executable, [sys.executable, '-m', 'cosim', 'sweep', *sys.argv[1:]])")
+
+
 def _start(*args) -> tuple[subprocess.Popen, _Stderr]:
-    proc = subprocess.Popen(_sweep_command(*args), stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    command = [sys.executable, "-c", _AS_IN_A_TERMINAL, *[str(a) for a in args]]
+    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     return proc, _Stderr(proc)
 
 
@@ -209,16 +217,13 @@ def test_remote_cluster_reruns_the_runs_of_a_killed_worker(tmp_path, fmu_dir):
 # ---------------------------------------------------------------------------------------------------
 def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_the_sweep(tmp_path, fmu_dir, capsys):
     out = tmp_path / "sweep"
-    # enough work left after the first two runs that the interrupt lands before the sweep ends on a busy machine
-    samples = 24
-    total = 2 * samples
 
     def arguments(samples: int) -> list[str]:
         return [str(a) for a in ("--scenario", "two-bumps", "--controller", "passive", "skyhook", "--vary",
-                                 "mass=1700:2100", "--samples", samples, "--stop-time", "1.0", "--workers", "1",
+                                 "mass=1700:2100", "--samples", samples, "--stop-time", "0.5", "--workers", "1",
                                  "--fmu-dir", fmu_dir, "--out", out)]
 
-    args = arguments(samples)
+    args = arguments(12)
     sweep, stderr = _start(*args)
     try:
         stderr.wait_done(2, sweep, timeout=120)
@@ -230,23 +235,23 @@ def test_ctrl_c_keeps_the_finished_rows_and_resume_completes_the_sweep(tmp_path,
     assert rc == 130, text[-2000:]
     assert "Traceback" not in text and "--resume" in text.splitlines()[-1]
     first = _rows(out)  # readable after the interrupt
-    assert 2 <= len(first) < total
+    assert 2 <= len(first) < 24
     _assert_each_run_once(first, len(first))
     assert not (out / ".dask-scratch").exists()
 
     resumed = subprocess.run(_sweep_command(*args, "--resume"), capture_output=True, text=True, timeout=300)
     assert resumed.returncode == 0, resumed.stderr[-2000:]
-    assert f"{len(first)} done, {total - len(first)} to do" in resumed.stderr
+    assert f"{len(first)} done, {24 - len(first)} to do" in resumed.stderr
     rows = _rows(out)
-    _assert_each_run_once(rows, total)
+    _assert_each_run_once(rows, 24)
     by_key = {r["run_key"]: r for r in rows}
     assert all(_same_row(by_key[r["run_key"]], r) for r in first)  # the finished runs were not redone
     assert json.loads((out / "sweep.json").read_text())["completed"] is True
 
-    code = main(["sweep", *arguments(samples - 1), "--resume"])
+    code = main(["sweep", *arguments(11), "--resume"])
     err = capsys.readouterr().err
-    assert code == 2 and err.strip() == (f"cosim: error: --resume with different arguments: --samples {samples - 1} "
-                                         f"(the sweep was started with {samples})")
+    assert code == 2 and err.strip() == ("cosim: error: --resume with different arguments: --samples 11 "
+                                         "(the sweep was started with 12)")
     code = main(["sweep", *args])  # the same folder without --resume: refused
     assert code == 2 and "give --resume" in capsys.readouterr().err
 
