@@ -526,7 +526,8 @@ class LqrCaController:
             defl = (self._corner @ meas[[0, 2, 4]] - meas[6:10]).tolist()
             cmd[:4] = end_stop_damping(cmd[:4], defl, v.tolist(), self._c_max, *self._gaps, self._end_margin)
         cmd[4:6] = self._arb_limit(cmd[4], cmd[5])
-        self._u_arb = np.array(cmd[4:6])
+        if self._arb_command:
+            self._u_arb = np.array(cmd[4:6])
         # actuator model copies (the vehicle's damper lag and ARB lag + limits)
         self._c_hat += self._ad * (np.asarray(cmd[:4]) - self._c_hat)
         for i in range(2):
