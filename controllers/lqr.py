@@ -361,11 +361,13 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         Aa = A
         K, P, E, (Qt, Rt, Nt) = lqr_state_derivative(A, B, Q1, Q2, R)
     Ac, Bc, Bmc, _ = _car(params)
+    # the equilibria of the model whose inputs are forces: the car itself for arb-command (below: its ARB force
+    # becomes a state equilibrium)
+    ff_model = (Ac, Bc, Bmc) if w["model"] == "arb-command" else (A, B, Bm)
     if w["feedforward"]:
-        X, U = feedforward_maps(params, *((Ac, Bc, Bmc) if w["model"] == "arb-command" else (A, B, Bm)),
-                                w["roll_share_front"])
+        X, U = feedforward_maps(params, *ff_model, w["roll_share_front"])
     else:
-        X, U = np.zeros((Ac.shape[0] if w["model"] == "arb-command" else A.shape[0], 2)), np.zeros((6, 2))
+        X, U = np.zeros((ff_model[0].shape[0], 2)), np.zeros((6, 2))
     if w["model"] == "arb-command":  # the equilibrium ARB force is a state; its rate is 0 there
         X, U = np.vstack([X, U[4:6]]), np.vstack([U[:4], np.zeros((2, 2))])
     nf = Aa.shape[0] - A.shape[0]
