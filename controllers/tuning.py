@@ -11,7 +11,9 @@ at once, never per scenario.  The pieces:
   evaluator ``evaluate(list_of_candidate_specs) -> list_of_results`` (default
   :func:`controllers.evaluation.evaluate_batch`, in process or with <= 2 worker processes; a Dask sweep engine
   can be plugged in instead), resumable from its state file (written after every generation);
-* :func:`plot_convergence` - the convergence figure of a tuning record.
+* :func:`plot_convergence` - the convergence figure of a tuning record;
+* :func:`controllers.compass.compass_search` (its own module) - the local polish of a point, one scalar at a
+  time, with a record of the same shape.
 
 Why CMA-ES: the score is a closed-loop simulation of a switching, saturating system (clipping, bump stops,
 on-off damper commands), so it is non-smooth and slightly noisy in the weights and gives no gradients; the
@@ -403,13 +405,14 @@ def plot_convergence(record: dict, path: str | Path, title: str | None = None) -
     ax.plot(gens, [h["best_so_far"] for h in record["history"]], "-", color="tab:blue", label="best so far")
     ax.set_ylabel("score (lower is better)")
     ax.set_yscale("log")
-    ax.set_title(title or f"{record['controller']}: CMA-ES, {record['evaluations']} evaluations, "
+    method = "compass search" if record.get("method") == "compass" else "CMA-ES"
+    ax.set_title(title or f"{record['controller']}: {method}, {record['evaluations']} evaluations, "
                           f"{record['wall_time_s'] / 60:.0f} min")
     ax.legend(loc="upper right")
     ax.grid(alpha=0.3)
     ax2.plot(gens, [h["sigma"] for h in record["history"]], "-", color="tab:green")
-    ax2.set_ylabel("sigma")
-    ax2.set_xlabel("generation (red: candidates with a hard penalty)")
+    ax2.set_ylabel("sigma" if method == "CMA-ES" else "compass step")
+    ax2.set_xlabel(("generation" if method == "CMA-ES" else "poll") + " (red: candidates with a hard penalty)")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
     path = Path(path)

@@ -66,6 +66,25 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
     assert record["best"]["score"] <= first["best"]["score"]
 
 
+def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path):
+    """--method compass: one poll (the start point and its 24 neighbours) on the cluster, the record and the
+    artifact of the best point written as for CMA-ES."""
+    out = tmp_path / "compass"
+    done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
+                 "controllers/tuned/lqr-ca.json", "--sigma0", "0.05", "--budget", "1", "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
+    record = json.loads((out / RECORD_NAME).read_text())
+    assert record["method"] == "compass" and record["evaluations"] == 25 and record["generations"] == 1
+    start = json.loads((ROOT / "controllers" / "tuned" / "lqr-ca.json").read_text())["best"]["x"]
+    candidates = json.loads((out / STATE_NAME).read_text())["record"]["candidates"]
+    assert candidates[0]["x"] == pytest.approx(start, abs=1e-12)  # the first candidate is the warm start itself
+    assert record["best"]["score"] == min(c["score"] for c in candidates)
+    assert (out / FIGURE_NAME).stat().st_size > 1000
+    art = load_artifact(out / "lqr-ca-tuned.npz")
+    assert art.info["tuning"]["chosen"]["weights"] == record["best"]["weights"]
+
+
 def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_path):
     tuned = tmp_path / "other"
     tuned.mkdir()
@@ -76,6 +95,23 @@ def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_p
     assert done.returncode == 2
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and "another problem" in lines[0] and STATE_NAME in lines[0], done.stderr
+    assert {p.name: p.stat().st_mtime_ns for p in tuned.iterdir()} == before
+
+
+def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
+    """A CMA-ES state is not continued as a compass search (nor the reverse): one line, nothing written."""
+    from controllers import comfort
+
+    tuned = tmp_path / "cma"
+    tuned.mkdir()
+    fingerprint = comfort.problem("lqr-ca", {}, ["two-bumps"]).fingerprint()
+    (tuned / STATE_NAME).write_text(json.dumps({"record": {"fingerprint": fingerprint, "evaluations": 2}}))
+    before = {p.name: p.stat().st_mtime_ns for p in tuned.iterdir()}
+    done = _tune(tuned, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--budget", "2",
+                 "--workers", "1", timeout=120)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "holds a cma search, not compass" in lines[0], done.stderr
     assert {p.name: p.stat().st_mtime_ns for p in tuned.iterdir()} == before
 
 
@@ -91,6 +127,7 @@ def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_p
     (["--controller", "lqr-ca", "--start", "pyproject.toml"], "not a readable tuning record"),
     (["--controller", "hinf-ca", "--design-model", "arb-command"], "only lqr-ca has a choice of design model"),
     (["--controller", "lqr-ca", "--design-model", "actuator"], "--design-model"),
+    (["--controller", "lqr-ca", "--method", "nelder-mead"], "--method"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"

@@ -34,7 +34,7 @@ from cosim.master.errors import ConfigurationError
 from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
-           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE"]
+           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "METHODS"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -42,6 +42,8 @@ FIGURE_NAME = "convergence.png"
 #: limits of the search size (a typo must not start a week-long run)
 MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
+#: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
+METHODS = ("cma", "compass")
 
 
 def training_scenarios(entries: Sequence[str] | None) -> list:
@@ -105,8 +107,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="training scenario, built-in name or file (repeatable; default: the ten built-ins)")
     p.add_argument("--budget", type=int, default=140, help="candidate evaluations (default 140)")
     p.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default 10)")
+    p.add_argument("--method", default="cma", choices=METHODS,
+                   help="cma: CMA-ES over all scalars (default); compass: compass search from the start point, "
+                        "one scalar at a time (a local polish, e.g. with --start)")
     p.add_argument("--sigma0", type=float, default=0.25,
-                   help="initial CMA-ES step, fraction of each parameter's range (default 0.25)")
+                   help="initial step, fraction of each parameter's range: CMA-ES sigma or compass step "
+                        "(default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     p.add_argument("--design-model", default=None, choices=["thesis", "arb-command"],
                    help="lqr-ca only: the LQR design model searched (default thesis; arb-command adds the ARB "
@@ -126,7 +132,8 @@ def run_tune(args: argparse.Namespace) -> int:
     """Run ``cosim tune`` with parsed ``args`` (:func:`add_arguments`); returns the exit code."""
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
-                    scheduler=args.scheduler, start=args.start, design_model=args.design_model)
+                    scheduler=args.scheduler, start=args.start, design_model=args.design_model,
+                    method=args.method)
     return 0
 
 
@@ -175,7 +182,8 @@ def _progress(total: int, initial: int):
 def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str] | None = None,
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
-                    design_model: str | None = None, log: Callable[[str], None] | None = None) -> dict:
+                    design_model: str | None = None, method: str = "cma",
+                    log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -189,7 +197,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     budget
         Candidate evaluations in total (whole generations: the last may go past it).
     popsize, sigma0, seed
-        CMA-ES population, initial step (fraction of each parameter's range) and seed.
+        CMA-ES population, initial step (fraction of each parameter's range) and seed; with
+        ``method="compass"`` only ``sigma0`` is used, as the initial compass step.
     workers
         Worker processes of a local Dask cluster (default: the machine's cores).
     scheduler
@@ -199,6 +208,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     design_model
         ``lqr-ca`` only: the LQR design model of the problem (:func:`controllers.comfort.lqr_problem_parts`),
         ``"thesis"`` (default) or ``"arb-command"``.
+    method
+        ``"cma"`` (:func:`controllers.tuning.tune`) or ``"compass"`` (:func:`controllers.compass.compass_search`,
+        from the start point).
     log
         Receives one line per generation (default: stderr).
 
@@ -214,7 +226,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     """
     import os
 
-    from controllers import comfort, tuning
+    from controllers import comfort, compass, tuning
     from controllers.evaluation import design_candidate, evaluate_with, reference
     from plant.params import load_params
 
@@ -225,6 +237,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                                  f"{', '.join(sorted(comfort.PROBLEMS))}")
     if design_model is not None and controller != "lqr-ca":
         raise ConfigurationError(f"--design-model: only lqr-ca has a choice of design model, not {controller!r}")
+    if method not in METHODS:
+        raise ConfigurationError(f"--method: {method!r} is not one of {', '.join(METHODS)}")
     if not 1 <= budget <= MAX_BUDGET:
         raise ConfigurationError(f"--budget: {budget} is outside 1..{MAX_BUDGET}")
     if not 2 <= popsize <= MAX_POPSIZE:
@@ -259,6 +273,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if previous is not None and previous.get("fingerprint") != problem.fingerprint():
         raise ConfigurationError(f"{state_file} holds the tuning of another problem (controller, scenarios "
                                  f"or parameters differ); use another --out")
+    if previous is not None and previous.get("method", "cma") != method:
+        raise ConfigurationError(f"{state_file} holds a {previous.get('method', 'cma')} search, not {method}; "
+                                 f"use another --out")
 
     with ExitStack() as stack:
         out.mkdir(parents=True, exist_ok=True)
@@ -276,7 +293,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         def evaluate(specs: list[dict]) -> list[dict]:
             return evaluate_with(specs, mapper)
 
-        log(f"tune {controller}: {len(names)} training scenario(s), budget {budget}, population {popsize}, "
+        search = f"population {popsize}" if method == "cma" else f"compass search, step {sigma0:g}"
+        log(f"tune {controller}: {len(names)} training scenario(s), budget {budget}, {search}, "
             f"on {where} -> {out}")
         problem.reference = reference(entries, cache_dir=out, evaluate=evaluate)
         done = int(previous["evaluations"]) if previous else 0
@@ -287,8 +305,13 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
             bar.update(len(specs))
             return results
 
-        record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0, seed=seed,
-                             state_file=state_file, log=lambda line: bar.write(line, file=sys.stderr))
+        to_bar = lambda line: bar.write(line, file=sys.stderr)  # noqa: E731
+        if method == "compass":
+            record = compass.compass_search(problem, evaluate=counted, budget=budget, step=sigma0,
+                                            state_file=state_file, log=to_bar)
+        else:
+            record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0,
+                                 seed=seed, state_file=state_file, log=to_bar)
     summary = tuning.summary(record)
     if origin is not None:  # the total cost of a warm-started tuning is the sum of both runs'
         summary["warm_start"] = origin
