@@ -172,7 +172,7 @@ def test_arb_command_law_sends_the_integrated_rate(params):
     previous = np.zeros(2)
     xf = np.zeros(K.shape[1] - 16)
     for _ in range(5):
-        meas = rng.normal(size=len(MEASUREMENTS)) * 1e-4  # small: the command moves less than the rate limit
+        meas = rng.normal(size=len(MEASUREMENTS)) * 1e-5  # small: the command moves less than the rate limit
         xi = np.concatenate([meas[:14], previous, xf])
         rate = -(K @ (xi - X @ meas[18:20]))[4:6]
         cmd = law.step(meas)
