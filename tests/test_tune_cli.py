@@ -67,7 +67,7 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
 
 
 def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path):
-    """--method compass: one poll (the start point and its 24 neighbours) on the cluster, the record and the
+    """--method compass: one poll (the start point and its neighbours) on the cluster, the record and the
     artifact of the best point written as for CMA-ES."""
     out = tmp_path / "compass"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
@@ -75,8 +75,15 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
-    assert record["method"] == "compass" and record["evaluations"] == 25 and record["generations"] == 1
-    start = json.loads((ROOT / "controllers" / "tuned" / "lqr-ca.json").read_text())["best"]["x"]
+    from controllers import comfort, compass
+    from cosim.study.tune import warm_start
+
+    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), ROOT / "controllers" / "tuned" / "lqr-ca.json")
+    u0 = [(p.start - p.lower) / (p.upper - p.lower) for p in warm.parameters]
+    poll = compass.poll_points(u0, 0.05)  # 24, less a move a bound cancels
+    assert record["method"] == "compass" and record["generations"] == 1
+    assert record["evaluations"] == 1 + len(poll) and len(poll) >= 20
+    start = [p.start for p in warm.parameters]
     candidates = json.loads((out / STATE_NAME).read_text())["record"]["candidates"]
     assert candidates[0]["x"] == pytest.approx(start, abs=1e-12)  # the first candidate is the warm start itself
     assert record["best"]["score"] == min(c["score"] for c in candidates)
