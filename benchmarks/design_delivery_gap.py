@@ -64,11 +64,11 @@ def _artifact(controller: str, weights: dict | None, p):
     return module.design(p) if weights is None else module.design_with(p, weights)
 
 
-def linear_and_car(task: tuple[str, dict | None, str]) -> dict:
-    """ISO values of one design on one scenario: its linear closed loop and the nonlinear semi-active car."""
-    controller, weights, scenario = task
+def linear_and_car(task: tuple) -> dict:
+    """ISO values of one design (controller, artifact) on one scenario: its linear closed loop and the nonlinear
+    semi-active car."""
+    controller, art, scenario = task
     p = load_params()
-    art = _artifact(controller, weights, p)
     sc = evaluation.scenario_of(scenario)
     run = simulate_closed_loop(make_law(controller, p, art), sc, p)
     cl = MODULES[controller].linear_closed_loop(art, p)
@@ -108,7 +108,9 @@ def main() -> None:
     args = ap.parse_args()
     designs = _designs(args.hinf_weights)
     ref = evaluation.reference(list(evaluation.TRAINING_SCENARIOS), processes=args.processes)
-    tasks = [(c, w, s) for _, c, w in designs for s in args.scenarios]
+    p = load_params()
+    artifacts = [_artifact(c, w, p) for _, c, w in designs]  # each design once, run on every scenario
+    tasks = [(c, art, s) for (_, c, _), art in zip(designs, artifacts) for s in args.scenarios]
     with Pool(args.processes) as pool:
         results = pool.map(linear_and_car, tasks)
     labels = [label for label, _, _ in designs for _ in args.scenarios]
@@ -124,7 +126,6 @@ def main() -> None:
             cells = " | ".join(f"{table[(d[0], s)]['linear'][key]:.4f} | {table[(d[0], s)]['car'][key]:.4f}"
                                for d in designs)
             print(f"| {s} | {passive:.4f} | {name} {best:.4f} | {cells} |", flush=True)
-    p = load_params()
     hop = [float(np.sqrt(p.k_t / m) / (2 * np.pi)) for m in (p.m_t_front, p.m_t_rear)]
     for label, controller, weights in designs:
         if controller != "hinf-ca":

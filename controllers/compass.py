@@ -1,8 +1,8 @@
 """Compass search: a local, derivative-free polish of a tuned weight set, one coordinate at a time.
 
 The CMA-ES of :func:`controllers.tuning.tune` explores all scalars at once; near a good point most of its samples
-move every coordinate and come out worse (a warm CMA-ES run of 40 evaluations from the shipped LQR + CA point
-never beat it), while a single scalar moved alone may still improve the score.  Compass search (the coordinate
+move every coordinate and come out worse (a warm CMA-ES run of 40 evaluations from a good LQR + CA point never
+came within 0.1 of it), while a single scalar moved alone may still improve the score.  Compass search (the coordinate
 pattern search of Kolda, Lewis & Torczon, "Optimization by direct search", SIAM Review 45(3), 2003, section 3)
 polls exactly those moves:
 
@@ -20,13 +20,19 @@ from __future__ import annotations
 
 import json
 import time
-from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Sequence
 
 import numpy as np
 
-from .tuning import TuningProblem, _jsonable, objective
+from .tuning import (
+    TuningProblem,
+    close_generation,
+    evaluate_generation,
+    generation_summary,
+    new_record,
+    write_json_atomic,
+)
 
 __all__ = ["METHOD", "compass_search", "poll_points"]
 
@@ -81,13 +87,9 @@ def compass_search(problem: TuningProblem, *, evaluate: Callable[[list[dict]], l
     record = _load(state_file, problem)
     if record is None:
         u0 = (np.array([p.start for p in problem.parameters]) - lo) / span
-        record = {"controller": problem.controller, "fingerprint": problem.fingerprint(), "method": METHOD,
-                  "budget": budget, "evaluations": 0, "generations": 0, "popsize": 2 * len(u0), "seed": None,
-                  "sigma0": step, "min_step": min_step, "parameters": [asdict(p) for p in problem.parameters],
-                  "scenarios": list(problem.scenarios), "car": problem.car,
-                  "base_weights": _jsonable(problem.base_weights), "best": None, "history": [], "candidates": [],
-                  "wall_time_s": 0.0, "current": {"u": u0.tolist(), "score": None, "step": step},
-                  "optimiser": "compass search (Kolda, Lewis & Torczon 2003), controllers/compass.py"}
+        record = new_record(problem, budget, method=METHOD, popsize=2 * len(u0), seed=None, sigma0=step,
+                            min_step=min_step, current={"u": u0.tolist(), "score": None, "step": step},
+                            optimiser="compass search (Kolda, Lewis & Torczon 2003), controllers/compass.py")
     elif log:
         log(f"resumed {state_file}: {record['evaluations']} evaluations, {record['generations']} polls")
     record["budget"] = budget
@@ -96,65 +98,34 @@ def compass_search(problem: TuningProblem, *, evaluate: Callable[[list[dict]], l
         cur = record["current"]
         u = np.asarray(cur["u"])
         points = poll_points(u, cur["step"])
-        if cur["score"] is None:  # the start point is scored in the first poll's batch
+        first = cur["score"] is None
+        if first:  # the start point is scored in the first poll's batch
             points = [u] + points
-        X = [lo + span * p for p in points]
-        results = evaluate([problem.spec(x) for x in X])
-        scored = [objective(r, problem.reference, problem.scenarios) for r in results]
-        scores = [s for s, _ in scored]
-        gen = record["generations"] + 1
-        for x, (s, b), r in zip(X, scored, results):
-            record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
-                                         "breakdown": b, "design": r.get("design", {}),
-                                         "iso": {sc: m.get("iso2631") for sc, m in r.get("runs", {}).items()}})
-        if cur["score"] is None:
+        scores = [s for s, _ in evaluate_generation(problem, [lo + span * p for p in points], evaluate, record)]
+        if first:
             cur["score"] = scores[0]
-            _set_best(record, problem, X[0], scored[0], gen)
         k = int(np.argmin(scores))
-        moved = scores[k] < cur["score"]
+        moved = scores[k] < cur["score"]  # then points[k] is also record["best"], the lowest score so far
+        step_used = cur["step"]
         if moved:
             cur["u"], cur["score"] = points[k].tolist(), scores[k]
-            _set_best(record, problem, X[k], scored[k], gen)
         else:
-            cur["step"] = cur["step"] / 2.0
+            cur["step"] = step_used / 2.0
         elapsed = time.perf_counter() - t0
-        record["evaluations"] += len(X)
-        record["generations"] = gen
-        record["wall_time_s"] += elapsed
-        record["history"].append({"generation": gen, "scores": scores, "best_score": float(min(scores)),
-                                  "best_so_far": record["best"]["score"], "elapsed_s": elapsed,
-                                  "sigma": float(cur["step"] if moved else 2.0 * cur["step"]), "moved": moved,
-                                  "x": (lo + span * np.asarray(cur["u"])).tolist()})
+        close_generation(record, scores, elapsed, sigma=float(step_used), moved=moved,
+                         x=(lo + span * np.asarray(cur["u"])).tolist())
         if state_file is not None:
-            _save(state_file, record)
+            write_json_atomic(state_file, {"record": record})
         if log:
-            b = record["best"]["breakdown"]
             what = (f"moved along {_moved_parameter(problem, u, points[k])}" if moved
                     else f"no better point, step -> {cur['step']:.4f}")
-            log(f"poll {gen:3d}: best {min(scores):.4f} (so far {record['best']['score']:.4f}, "
-                f"wins {b.get('wins', '-')}/{b.get('pairs', '-')}, worst {b.get('worst_ratio', float('nan')):.3f}),"
-                f" {what}, {elapsed:.0f} s")
+            log(f"poll {record['generations']:3d}: {generation_summary(record, scores)}, {what}, {elapsed:.0f} s")
     return record
-
-
-def _set_best(record: dict, problem: TuningProblem, x: np.ndarray, scored: tuple, gen: int) -> None:
-    score, breakdown = scored
-    if record["best"] is None or score < record["best"]["score"]:
-        record["best"] = {"x": [float(v) for v in x], "weights": problem.spec(x)["weights"], "score": score,
-                          "breakdown": breakdown, "generation": gen}
 
 
 def _moved_parameter(problem: TuningProblem, u: np.ndarray, v: np.ndarray) -> str:
     i = int(np.argmax(np.abs(np.asarray(v) - u)))
     return f"{problem.parameters[i].name} ({'+' if v[i] > u[i] else '-'})"
-
-
-def _save(path: str | Path, record: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps({"record": record}, default=float))
-    tmp.replace(path)
 
 
 def _load(path: str | Path | None, problem: TuningProblem) -> dict | None:

@@ -303,45 +303,82 @@ def tune(problem: TuningProblem, *, evaluate: Callable[[list[dict]], list[dict]]
         if popsize:
             opts["popsize"] = popsize
         es = cma.CMAEvolutionStrategy(((x0 - lo) / span).tolist(), sigma0, opts)
-        record = {"controller": problem.controller, "fingerprint": problem.fingerprint(), "budget": budget,
-                  "evaluations": 0, "generations": 0, "popsize": es.popsize, "seed": seed, "sigma0": sigma0,
-                  "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
-                  "car": problem.car, "base_weights": _jsonable(problem.base_weights), "best": None,
-                  "history": [], "candidates": [], "wall_time_s": 0.0,
-                  "optimiser": f"CMA-ES (cma {cma.__version__}), bounds by cma's BoundTransform"}
+        record = new_record(problem, budget, method="cma", popsize=es.popsize, seed=seed, sigma0=sigma0,
+                            optimiser=f"CMA-ES (cma {cma.__version__}), bounds by cma's BoundTransform")
     record["budget"] = budget
     while record["evaluations"] < budget:
         t0 = time.perf_counter()
         U = es.ask()
         X = [lo + span * np.asarray(u) for u in U]
-        results = evaluate([problem.spec(x) for x in X])
-        scored = [objective(r, problem.reference, problem.scenarios) for r in results]
-        scores = [s for s, _ in scored]
+        scores = [s for s, _ in evaluate_generation(problem, X, evaluate, record)]
         es.tell(U, scores)
-        gen = record["generations"] + 1
-        for x, (s, b), r in zip(X, scored, results):
-            record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
-                                         "breakdown": b, "design": r.get("design", {}),
-                                         "iso": {sc: m.get("iso2631") for sc, m in r.get("runs", {}).items()}})
-        k = int(np.argmin(scores))
-        if record["best"] is None or scores[k] < record["best"]["score"]:
-            record["best"] = {"x": [float(v) for v in X[k]], "weights": problem.spec(X[k])["weights"],
-                              "score": scores[k], "breakdown": scored[k][1], "generation": gen}
         elapsed = time.perf_counter() - t0
-        record["evaluations"] += len(X)
-        record["generations"] = gen
-        record["wall_time_s"] += elapsed
-        record["history"].append({"generation": gen, "scores": scores, "best_score": float(min(scores)),
-                                  "best_so_far": record["best"]["score"], "elapsed_s": elapsed,
-                                  "sigma": float(es.sigma)})
+        close_generation(record, scores, elapsed, sigma=float(es.sigma))
         if state_file is not None:
             _save_state(state_file, es, record)
         if log:
-            b = record["best"]["breakdown"]
-            log(f"gen {gen:3d}: best {min(scores):.4f} (so far {record['best']['score']:.4f}, "
-                f"wins {b.get('wins', '-')}/{b.get('pairs', '-')}, worst {b.get('worst_ratio', float('nan')):.3f}),"
-                f" {elapsed:.0f} s, sigma {es.sigma:.3f}")
+            log(f"gen {record['generations']:3d}: {generation_summary(record, scores)}, {elapsed:.0f} s, "
+                f"sigma {es.sigma:.3f}")
     return record
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the record, shared by the two searches (this CMA-ES and controllers.compass)
+# ---------------------------------------------------------------------------------------------------------
+def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
+    """An empty search record of ``problem`` (no evaluation yet) with the search's own ``fields``."""
+    return {"controller": problem.controller, "fingerprint": problem.fingerprint(), "budget": budget,
+            "evaluations": 0, "generations": 0, **fields,
+            "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
+            "car": problem.car, "base_weights": _jsonable(problem.base_weights), "best": None,
+            "history": [], "candidates": [], "wall_time_s": 0.0}
+
+
+def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluate: Callable[[list[dict]], list[dict]],
+                        record: dict) -> list[tuple[float, dict]]:
+    """Evaluate the points ``X`` (parameter units) as one batch and score them.
+
+    Each point joins ``record["candidates"]`` (generation ``record["generations"] + 1``), and ``record["best"]``
+    becomes the lowest score so far.  Returns ``(score, breakdown)`` per point.
+    """
+    gen = record["generations"] + 1
+    results = evaluate([problem.spec(x) for x in X])
+    scored = [objective(r, problem.reference, problem.scenarios) for r in results]
+    for x, (s, b), r in zip(X, scored, results):
+        record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
+                                     "breakdown": b, "design": r.get("design", {}),
+                                     "iso": {sc: m.get("iso2631") for sc, m in r.get("runs", {}).items()}})
+    k = int(np.argmin([s for s, _ in scored]))
+    if record["best"] is None or scored[k][0] < record["best"]["score"]:
+        record["best"] = {"x": [float(v) for v in X[k]], "weights": problem.spec(X[k])["weights"],
+                          "score": scored[k][0], "breakdown": scored[k][1], "generation": gen}
+    return scored
+
+
+def close_generation(record: dict, scores: Sequence[float], elapsed: float, **extra: Any) -> None:
+    """Count a scored generation in ``record``: evaluations, wall time, and its ``history`` entry (+ ``extra``)."""
+    record["evaluations"] += len(scores)
+    record["generations"] += 1
+    record["wall_time_s"] += elapsed
+    record["history"].append({"generation": record["generations"], "scores": list(scores),
+                              "best_score": float(min(scores)), "best_so_far": record["best"]["score"],
+                              "elapsed_s": elapsed, **extra})
+
+
+def generation_summary(record: dict, scores: Sequence[float]) -> str:
+    """``best B (so far S, wins W/P, worst R)``: the log line's common part."""
+    b = record["best"]["breakdown"]
+    return (f"best {min(scores):.4f} (so far {record['best']['score']:.4f}, wins {b.get('wins', '-')}/"
+            f"{b.get('pairs', '-')}, worst {b.get('worst_ratio', float('nan')):.3f})")
+
+
+def write_json_atomic(path: str | Path, payload: dict) -> None:
+    """Write ``payload`` as JSON through a temporary file and a rename (a killed run leaves the old file whole)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(payload, default=float))
+    tmp.replace(path)
 
 
 def _pickle(es) -> str:
@@ -363,12 +400,8 @@ def _rng_from_json(data: list):
 
 
 def _save_state(path: str | Path, es, record: dict) -> None:
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"record": record, "es_pickle": _pickle(es), "np_random_state": _rng_to_json(np.random.get_state())}
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(payload, default=float))
-    tmp.replace(path)
+    write_json_atomic(path, {"record": record, "es_pickle": _pickle(es),
+                             "np_random_state": _rng_to_json(np.random.get_state())})
 
 
 def _load_state(path: str | Path | None, problem: TuningProblem) -> dict | None:

@@ -305,7 +305,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
             bar.update(len(specs))
             return results
 
-        to_bar = lambda line: bar.write(line, file=sys.stderr)  # noqa: E731
+        def to_bar(line: str) -> None:
+            bar.write(line, file=sys.stderr)
+
         if method == "compass":
             record = compass.compass_search(problem, evaluate=counted, budget=budget, step=sigma0,
                                             state_file=state_file, log=to_bar)
