@@ -43,7 +43,7 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
         TunedParameter("Q2 deflection", ("q2", "deflection", 0), -0.5, 1.3, L3),
         TunedParameter("R damper", ("r", "damper", 0), -1.0, 1.0, 0.0),
         TunedParameter("R ARB", ("r", "arb", 0), -0.7, 1.3, 0.0),
-        TunedParameter("R ARB warp", ("r", "arb_warp", 0), -1.0, 1.7, L3),
+        TunedParameter("R ARB warp", ("r", "arb_warp", 0), -1.0, 2.7, L3),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
     ]
     if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
