@@ -1,0 +1,72 @@
+"""Score by-hand H-inf + CA weight trials on the training scenarios (issue 11), one markdown row per trial.
+
+    OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/hinf_weight_trials.py '{}' \
+        '{"road_bandwidth_hz": 0.5}' '{"road_bandwidth_hz": 0.5, "heave_acc_scale": 0.15}' [--processes 2]
+
+Each argument is a JSON object of overrides on the shipped weight set (``controllers/tuned/hinf-ca.json``);
+``"roll_acc.scale"`` reaches into a first-order weight.  ``'{}'`` is the shipped set itself.  The score is
+:func:`controllers.tuning.objective` (the tuner's), against the passive car and the four baselines on the ten
+training scenarios; the ranges are each metric's ratio to the best baseline over the scenarios where it is scored.
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from controllers import comfort, evaluation, tuning  # noqa: E402
+
+METRICS = {"W_k vert": "vertical_acc_wk_m_s2", "W_e roll": "roll_acc_we_rad_s2", "W_e pitch": "pitch_acc_we_rad_s2"}
+
+
+def weights_with(base: dict, overrides: dict) -> dict:
+    """``base`` with ``overrides`` applied (``"a.b"`` sets field ``b`` of the nested weight ``a``)."""
+    w = copy.deepcopy(base)
+    for key, value in overrides.items():
+        head, _, field = key.partition(".")
+        if field:
+            w[head][field] = value
+        else:
+            w[head] = value
+    return w
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("trials", nargs="+", type=json.loads, help="JSON weight overrides, one trial each")
+    ap.add_argument("--processes", type=int, default=2)
+    args = ap.parse_args()
+    scenarios = list(evaluation.TRAINING_SCENARIOS)
+    ref = evaluation.reference(scenarios, processes=args.processes)
+    problem = comfort.problem("hinf-ca", ref, scenarios)
+    shipped = json.loads((ROOT / "controllers" / "tuned" / "hinf-ca.json").read_text())["best"]["weights"]
+    specs = []
+    for overrides in args.trials:
+        spec = problem.spec([p.start for p in problem.parameters])
+        spec["weights"] = weights_with(shipped, overrides)
+        specs.append(spec)
+    t0 = time.perf_counter()
+    results = evaluation.evaluate_batch(specs, args.processes)
+    print("| overrides on the shipped H∞ + CA weights | score | wins | worst | worst pitch | hard penalties | "
+          + " | ".join(f"{m} range" for m in METRICS) + " |")
+    print("|---|---|---|---|---|---|" + "---|" * len(METRICS))
+    for overrides, result in zip(args.trials, results):
+        score, b = tuning.objective(result, ref, scenarios)
+        ranges = []
+        for key in METRICS.values():
+            r = [v for k, v in b["ratios"].items() if k.endswith("|" + key)]
+            ranges.append(f"{min(r):.2f}–{max(r):.2f}" if r else "-")
+        hard = ", ".join(sorted(b["hard"])) or "none"
+        print(f"| `{json.dumps(overrides)}` | {score:.2f} | {b['wins']}/{b['pairs']} | {b['worst_ratio']:.3f} | "
+              f"{b['worst_pitch_ratio']:.3f} | {hard} | " + " | ".join(ranges) + " |")
+    print(f"\n{len(specs)} trials, {time.perf_counter() - t0:.0f} s on {args.processes} processes")
+
+
+if __name__ == "__main__":
+    main()
