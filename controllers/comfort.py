@@ -52,7 +52,7 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
 
 
 def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
-    """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 11 scalars."""
+    """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 12 scalars."""
     from . import hinf
 
     w = hinf.WEIGHTS.as_dict()
@@ -68,6 +68,8 @@ def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
         TunedParameter("W_u damper size", ("damper_force_scale",), 1.5, 3.5, lg(w["damper_force_scale"])),
         TunedParameter("W_u ARB size", ("arb_force_scale",), 2.8, 4.2, lg(w["arb_force_scale"])),
         TunedParameter("road bandwidth", ("road_bandwidth_hz",), -0.5, 1.3, lg(w["road_bandwidth_hz"])),
+        # the common-mode heave road (corner 0.5 Hz, below the body resonance): benchmarks/results/hinf-road-shaping.md
+        TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)),
         TunedParameter("allocation regularisation", ("alloc_reg",), -3.0, 0.5, lg(w["alloc_reg"])),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
     ]

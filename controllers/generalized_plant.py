@@ -16,6 +16,11 @@ Blocks and signals (everything below is the *scaled* problem that ``control.hinf
   at each wheel is modelled as W_d * w filtered by a first-order low-pass w_r/(s + w_r); then z_r and
   z_r' = w_r (W_d w - z_r) come from the same state and are consistent (an independent z_r' disturbance would
   let the synthesis fight a road that cannot exist).  The four wheels are independent (no wheelbase delay).
+* common-mode heave road (issue 11, opt-in with ``heave_road_bound`` > 0): one more input w_road_heave, shaped by
+  its own low-pass w_h/(s + w_h) with the corner below the body resonance (road velocity white above it, as an
+  ISO 8608 road's), added to the road at all four wheels.  Its heave peak sits at the body resonance, where a
+  damper helps; the per-corner road's sits at the tyre-hop invariant point, where none does
+  (``benchmarks/results/hinf-road-shaping.md``).
 * a_x, a_y: measured disturbances (5.5.2): inputs of the car and, through their own small sensor noise,
   measurements handed to the controller (feed-forward).
 * noise: W_n (5.13) on every measured state; the measurement is divided by the noise level so every noise
@@ -95,6 +100,8 @@ class HinfWeights:
     # disturbances
     road_bound: float = W.ROAD_DISTURBANCE_WEIGHT     # (5.12) [m]
     road_bandwidth_hz: float = 10.0                   # road shaping filter w_r/(s + w_r)
+    heave_road_bound: float = 0.0                     # common-mode heave road [m]; 0: no such input
+    heave_road_bandwidth_hz: float = 0.5              # its shaping filter w_h/(s + w_h)
     a_x_bound: float = 4.0                            # [m/s^2]
     a_y_bound: float = 7.0                            # [m/s^2]
     # measurement noise (5.13); a_x, a_y sensor noise is ours (an accelerometer, ~0.05 m/s^2)
@@ -120,7 +127,16 @@ class HinfWeights:
     damper_boost: float = 1.0
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """The weight set as plain data; the heave-road fields only when that input is on (so the designs
+        made before it existed keep their hashes)."""
+        d = asdict(self)
+        if self.heave_road_bound <= 0:
+            del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
+        return d
+
+    def exogenous(self) -> list[str]:
+        """The exogenous inputs w of this weight set, in the plant's order."""
+        return EXOGENOUS + (["w_road_heave"] if self.heave_road_bound > 0 else [])
 
     @classmethod
     def from_dict(cls, data: dict) -> "HinfWeights":
@@ -172,7 +188,8 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
     Returns
     -------
     control.StateSpace
-        Inputs :data:`EXOGENOUS` + :data:`CONTROL_INPUTS`, outputs :data:`PERF_OUTPUTS` + :data:`MEAS_OUTPUTS`
+        Inputs ``w.exogenous()`` (:data:`EXOGENOUS`, plus ``w_road_heave`` with a common-mode heave road) +
+        :data:`CONTROL_INPUTS`, outputs :data:`PERF_OUTPUTS` + :data:`MEAS_OUTPUTS`
         (the order ``control.hinfsyn`` expects: nmeas = 16, ncon = 6).
     """
     car = full_car_model(p, nominal_damping=True)
@@ -183,9 +200,21 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
         blocks.append(_named_ss(control.tf([w.force_scale], [tau, 1.0]), u, f, f"act_{f}"))
     # road shaping: x' = -w_r x + w_r W_d w; z_r = x; z_r' = w_r (W_d w - x)
     wr = 2 * np.pi * w.road_bandwidth_hz
+    heave_road = w.heave_road_bound > 0
+    own = "_own" if heave_road else ""  # with a heave road, each wheel's road is its own plus the common one
     for c in CORNERS:
         blocks.append(control.ss([[-wr]], [[wr * w.road_bound]], [[1.0], [-wr]], [[0.0], [wr * w.road_bound]],
-                                 inputs=[f"w_road_{c}"], outputs=[f"road_z_{c}", f"road_v_{c}"], name=f"road_{c}"))
+                                 inputs=[f"w_road_{c}"], outputs=[f"road_z_{c}{own}", f"road_v_{c}{own}"],
+                                 name=f"road_{c}"))
+    if heave_road:
+        wh, bh = 2 * np.pi * w.heave_road_bandwidth_hz, w.heave_road_bound
+        blocks.append(control.ss([[-wh]], [[wh * bh]], [[1.0], [-wh]], [[0.0], [wh * bh]],
+                                 inputs=["w_road_heave"], outputs=["road_z_heave", "road_v_heave"],
+                                 name="road_heave"))
+        for c in CORNERS:
+            for q in ("z", "v"):
+                blocks.append(control.summing_junction([f"road_{q}_{c}_own", f"road_{q}_heave"],
+                                                       f"road_{q}_{c}", name=f"road_{q}_{c}_sum"))
     blocks.append(_gain_block([w.a_x_bound, w.a_y_bound], ACC_INPUTS, ["a_x", "a_y"], "acc_bound"))
     # measurements y = m / noise + n  (5.13)
     noise = w.noise_levels()
@@ -224,8 +253,8 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
         blocks.append(_named_ss(tf, u, f"z_{u}", f"W_{u}"))
     outputs = w.perf_outputs() + MEAS_OUTPUTS
     P = control.interconnect(
-        blocks, inplist=EXOGENOUS + CONTROL_INPUTS, outlist=outputs,
-        inputs=EXOGENOUS + CONTROL_INPUTS, outputs=outputs, name="P",
+        blocks, inplist=w.exogenous() + CONTROL_INPUTS, outlist=outputs,
+        inputs=w.exogenous() + CONTROL_INPUTS, outputs=outputs, name="P",
         check_unused=False,
     )
     return control.ss(P)
@@ -234,7 +263,8 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
 def dimensions(w: HinfWeights | None = None) -> dict:
     """Sizes of the signal groups: nw, nu, nz, ny (nz of the weight set ``w``, default the thesis structure)."""
     nz = len(w.perf_outputs()) if w is not None else len(PERF_OUTPUTS)
-    return {"nw": len(EXOGENOUS), "nu": len(CONTROL_INPUTS), "nz": nz, "ny": len(MEAS_OUTPUTS)}
+    nw = len(w.exogenous()) if w is not None else len(EXOGENOUS)
+    return {"nw": nw, "nu": len(CONTROL_INPUTS), "nz": nz, "ny": len(MEAS_OUTPUTS)}
 
 
 __all__ = ["HinfWeights", "FirstOrderSpec", "generalized_plant", "dimensions", "EXOGENOUS", "CONTROL_INPUTS",

@@ -167,3 +167,52 @@ def test_qp_commands_are_semi_active_on_random_measurements(artifact, params):
         u = ctrl.step(list(rng.normal(size=len(MEASUREMENTS)) * 0.3))
         assert all(params.damper_c_min <= c <= params.damper_c_max for c in u[:4])
         assert all(abs(f) <= params.arb_force_max for f in u[4:])
+
+
+def _heave_road_weights(bound: float = 1.5):
+    from dataclasses import replace
+
+    return replace(hinf.WEIGHTS, heave_road_bound=bound)
+
+
+def test_heave_road_is_off_by_default_and_left_out_of_the_weight_record():
+    # the shipped designs' hashes hold: the fields of an inactive heave road are not in as_dict()
+    assert hinf.WEIGHTS.heave_road_bound == 0.0
+    assert "heave_road_bound" not in hinf.WEIGHTS.as_dict()
+    assert hinf.WEIGHTS.exogenous() == EXOGENOUS
+    w = _heave_road_weights()
+    assert w.as_dict()["heave_road_bound"] == 1.5 and w.exogenous() == EXOGENOUS + ["w_road_heave"]
+    assert type(w).from_dict(w.as_dict()) == w
+
+
+def test_heave_road_is_the_same_road_at_all_four_wheels(params, plant):
+    """w_road_heave -> z equals the four per-corner roads together, through the heave road's own shaping filter:
+    P_h(jw) = [b_h w_h / (jw + w_h)] / [W_d w_r / (jw + w_r)] * sum_c P_c(jw)."""
+    w = _heave_road_weights()
+    P = generalized_plant(params, w)
+    assert list(P.input_labels) == w.exogenous() + CONTROL_INPUTS
+    labels = list(P.input_labels)
+    wr, wh = 2 * np.pi * w.road_bandwidth_hz, 2 * np.pi * w.heave_road_bandwidth_hz
+    for f in (0.2, 1.3, 5.0, 11.0):
+        s = 2j * np.pi * f
+        G = P(s)
+        per_corner = sum(G[:, labels.index(f"w_road_{c}")] for c in ("fl", "fr", "rl", "rr"))
+        expected = (w.heave_road_bound * wh / (s + wh)) / (w.road_bound * wr / (s + wr)) * per_corner
+        np.testing.assert_allclose(G[:, labels.index("w_road_heave")], expected, rtol=1e-6, atol=1e-9)
+    # and the plant without it is the plant of the weights without it
+    G0, G1 = plant(2j * np.pi * 1.3), P(2j * np.pi * 1.3)
+    keep = [labels.index(n) for n in EXOGENOUS + CONTROL_INPUTS]
+    np.testing.assert_allclose(G1[:, keep], G0, rtol=1e-9, atol=1e-9 * np.abs(G0).max())
+
+
+def test_heave_road_peaks_at_the_body_resonance_the_corner_road_at_tyre_hop(params):
+    """The reason for the heave road: its passive heave-acceleration peak is where a damper acts (body resonance),
+    the per-corner road's where none does (the tyre-hop invariant point, sqrt(k_t / m_t) ~ 11 Hz)."""
+    w = _heave_road_weights()
+    P = generalized_plant(params, w)
+    iz = list(P.output_labels).index("z_heave_acc")
+    freqs = np.logspace(np.log10(0.3), np.log10(25.0), 300)
+    gains = {name: np.array([abs(P(2j * np.pi * f)[iz, list(P.input_labels).index(name)]) for f in freqs])
+             for name in ("w_road_heave", "w_road_fl")}
+    assert 0.8 < freqs[np.argmax(gains["w_road_heave"])] < 2.5
+    assert 8.0 < freqs[np.argmax(gains["w_road_fl"])] < 14.0
