@@ -3,7 +3,8 @@
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/hinf_weight_trials.py '{}' \
         '{"road_bandwidth_hz": 0.5}' '{"road_bandwidth_hz": 0.5, "heave_acc_scale": 0.15}' [--processes 2]
 
-Each argument is a JSON object of overrides on the shipped weight set (``controllers/tuned/hinf-ca.json``);
+Each argument is a JSON object of overrides on the shipped weight set (``controllers/tuned/hinf-ca.json``, or
+the best point of the tuning record ``--base``);
 ``"roll_acc.scale"`` reaches into a first-order weight.  ``'{}'`` is the shipped set itself.  The score is
 :func:`controllers.tuning.objective` (the tuner's), against the passive car and the four baselines on the ten
 training scenarios; the ranges are each metric's ratio to the best baseline over the scenarios where it is scored.
@@ -40,12 +41,14 @@ def weights_with(base: dict, overrides: dict) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("trials", nargs="+", type=json.loads, help="JSON weight overrides, one trial each")
+    ap.add_argument("--base", default=str(ROOT / "controllers" / "tuned" / "hinf-ca.json"),
+                    help="tuning record whose best weights the overrides apply to (default: the shipped one)")
     ap.add_argument("--processes", type=int, default=2)
     args = ap.parse_args()
     scenarios = list(evaluation.TRAINING_SCENARIOS)
     ref = evaluation.reference(scenarios, processes=args.processes)
     problem = comfort.problem("hinf-ca", ref, scenarios)
-    shipped = json.loads((ROOT / "controllers" / "tuned" / "hinf-ca.json").read_text())["best"]["weights"]
+    shipped = json.loads(Path(args.base).read_text())["best"]["weights"]
     specs = []
     for overrides in args.trials:
         spec = problem.spec([p.start for p in problem.parameters])
@@ -53,8 +56,8 @@ def main() -> None:
         specs.append(spec)
     t0 = time.perf_counter()
     results = evaluation.evaluate_batch(specs, args.processes)
-    print("| overrides on the shipped H∞ + CA weights | score | wins | worst | worst pitch | hard penalties | "
-          + " | ".join(f"{m} range" for m in METRICS) + " |")
+    print(f"| overrides on the H∞ + CA weights of `{Path(args.base).name}` | score | wins | worst | worst pitch | "
+          "hard penalties | " + " | ".join(f"{m} range" for m in METRICS) + " |")
     print("|---|---|---|---|---|---|" + "---|" * len(METRICS))
     for overrides, result in zip(args.trials, results):
         score, b = tuning.objective(result, ref, scenarios)

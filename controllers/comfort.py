@@ -51,10 +51,16 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     return base, params
 
 
-def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
-    """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 12 scalars."""
+def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]]:
+    """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 11 log-scaled scalars.
+
+    ``model="heave-road"`` (the common-mode heave road in the generalized plant; tuned, not shipped:
+    ``benchmarks/results/tune-hinf-ca-heave-road.md``) adds a 12th, the heave road's size.
+    """
     from . import hinf
 
+    if model not in HINF_MODELS:
+        raise ValueError(f"hinf-ca design model {model!r}: use one of {', '.join(HINF_MODELS)}")
     w = hinf.WEIGHTS.as_dict()
     w.update(heave_weighting="iso", roll_acc_weighting="iso", pitch_acc_scale=1.0, allocation="qp")
     lg = math.log10
@@ -68,13 +74,18 @@ def hinf_problem_parts() -> tuple[dict, list[TunedParameter]]:
         TunedParameter("W_u damper size", ("damper_force_scale",), 1.5, 3.5, lg(w["damper_force_scale"])),
         TunedParameter("W_u ARB size", ("arb_force_scale",), 2.8, 4.2, lg(w["arb_force_scale"])),
         TunedParameter("road bandwidth", ("road_bandwidth_hz",), -0.5, 1.3, lg(w["road_bandwidth_hz"])),
-        # the common-mode heave road (corner 0.5 Hz, below the body resonance): benchmarks/results/hinf-road-shaping.md
-        TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)),
         TunedParameter("allocation regularisation", ("alloc_reg",), -3.0, 0.5, lg(w["alloc_reg"])),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
     ]
+    if model == "heave-road":  # corner 0.5 Hz, below the body resonance: benchmarks/results/hinf-road-shaping.md
+        params.insert(9, TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)))
     return w, params
 
+
+#: the design models each tunable controller can be searched on (the first is the default)
+LQR_MODELS = ("thesis", "arb-command")
+HINF_MODELS = ("thesis", "heave-road")
+DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 
@@ -82,7 +93,7 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
-    ``options`` go to the controller's problem parts (``model=`` for ``lqr-ca``).
+    ``options`` go to the controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
     """
     from .tuning import TuningProblem
 
@@ -90,4 +101,4 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
     return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}))
 
 
-__all__ = ["PROBLEMS", "problem", "lqr_problem_parts", "hinf_problem_parts"]
+__all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts"]

@@ -132,7 +132,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--workers", "0"], "--workers"),
     (["--controller", "hinf-ca", "--start", "controllers/tuned/lqr-ca.json"], "tuned 'lqr-ca', not 'hinf-ca'"),
     (["--controller", "lqr-ca", "--start", "pyproject.toml"], "not a readable tuning record"),
-    (["--controller", "hinf-ca", "--design-model", "arb-command"], "only lqr-ca has a choice of design model"),
+    (["--controller", "hinf-ca", "--design-model", "arb-command"], "hinf-ca has the design models thesis, heave-road"),
+    (["--controller", "lqr-ca", "--design-model", "heave-road"], "lqr-ca has the design models thesis, arb-command"),
     (["--controller", "lqr-ca", "--design-model", "actuator"], "--design-model"),
     (["--controller", "lqr-ca", "--method", "nelder-mead"], "--method"),
 ])
@@ -192,3 +193,21 @@ def test_the_arb_command_problem_adds_the_rate_weight_to_the_lqr_problem():
     assert [p.name for p in arb.parameters] == [p.name for p in thesis.parameters] + ["Q1 ARB command rate"]
     assert arb.parameters[-1].path == ("q1", "arb_rate", 0)
     assert arb.fingerprint() != thesis.fingerprint()
+
+
+def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():
+    """``--design-model heave-road``: the eleven H-inf scalars plus the heave road's size; the default problem's
+    candidates have no heave road (the shipped design's plant)."""
+    from controllers import comfort, hinf
+
+    thesis = comfort.problem("hinf-ca", {}, ["two-bumps"])
+    road = comfort.problem("hinf-ca", {}, ["two-bumps"], model="heave-road")
+    names = [p.name for p in thesis.parameters]
+    assert len(names) == 11 and [p.name for p in road.parameters] == names[:9] + ["heave road size"] + names[9:]
+    x = [p.start for p in road.parameters]
+    w = hinf.weights_with(road.spec(x)["weights"])
+    assert w.heave_road_bound == pytest.approx(1.5) and "w_road_heave" in w.exogenous()
+    assert hinf.weights_with(thesis.spec([p.start for p in thesis.parameters])["weights"]).heave_road_bound == 0.0
+    assert road.fingerprint() != thesis.fingerprint()
+    with pytest.raises(ValueError, match="design model"):
+        comfort.problem("hinf-ca", {}, ["two-bumps"], model="arb-command")

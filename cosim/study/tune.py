@@ -114,9 +114,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="initial step, fraction of each parameter's range: CMA-ES sigma or compass step "
                         "(default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
-    p.add_argument("--design-model", default=None, choices=["thesis", "arb-command"],
-                   help="lqr-ca only: the LQR design model searched (default thesis; arb-command adds the ARB "
-                        "command-rate weight)")
+    p.add_argument("--design-model", default=None, choices=["thesis", "arb-command", "heave-road"],
+                   help="the design model searched (default thesis); lqr-ca: arb-command adds the ARB command-rate "
+                        "weight; hinf-ca: heave-road adds a common-mode heave road and its size")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
@@ -206,8 +206,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     start
         A tuning record to warm-start from (:func:`warm_start`); default the problem's own start point.
     design_model
-        ``lqr-ca`` only: the LQR design model of the problem (:func:`controllers.comfort.lqr_problem_parts`),
-        ``"thesis"`` (default) or ``"arb-command"``.
+        The design model of the problem, one of ``controllers.comfort.DESIGN_MODELS[controller]``: ``"thesis"``
+        (default), ``"arb-command"`` for ``lqr-ca`` (:func:`controllers.comfort.lqr_problem_parts`) or
+        ``"heave-road"`` for ``hinf-ca`` (:func:`controllers.comfort.hinf_problem_parts`).
     method
         ``"cma"`` (:func:`controllers.tuning.tune`) or ``"compass"`` (:func:`controllers.compass.compass_search`,
         from the start point).
@@ -235,8 +236,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if controller not in comfort.PROBLEMS:
         raise ConfigurationError(f"--controller: {controller!r} has no tuning problem; tunable: "
                                  f"{', '.join(sorted(comfort.PROBLEMS))}")
-    if design_model is not None and controller != "lqr-ca":
-        raise ConfigurationError(f"--design-model: only lqr-ca has a choice of design model, not {controller!r}")
+    if design_model is not None and design_model not in comfort.DESIGN_MODELS[controller]:
+        raise ConfigurationError(f"--design-model: {controller} has the design models "
+                                 f"{', '.join(comfort.DESIGN_MODELS[controller])}, not {design_model!r}")
     if method not in METHODS:
         raise ConfigurationError(f"--method: {method!r} is not one of {', '.join(METHODS)}")
     if not 1 <= budget <= MAX_BUDGET:
