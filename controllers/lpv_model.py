@@ -13,10 +13,10 @@ Everything is affine in rho: the plant is stored as (A0, dA[p]) etc. with A(rho)
 
 Signals (all normalised by their expected sizes before the LMIs; the scaling is stored with the plant):
 
-* states: 14 car states (4.8), 4 damper-coefficient deviations c_p / c_range, 2 ARB forces / F_max, the
-  weight-filter states;
-* w = [road_z (4), a_x, a_y, noise (14)], normalised (|w_i| ~ 1): road (5.12), noise (5.13), a_x, a_y by
-  their expected sizes (the road velocity acts only through the small tyre damping c_t and is left out);
+* states: 14 car states (4.8), 4 damper-coefficient deviations c_p / c_range, 2 ARB forces / F_max, (the heave
+  road's state,) the weight-filter states;
+* w = [road_z (4), a_x, a_y, noise (14) (, heave road)], normalised (|w_i| ~ 1): road (5.12), noise (5.13), a_x,
+  a_y by their expected sizes (the road velocity acts only through the small tyre damping c_t and is left out);
 * u = [u_c (4) in units of c_range = (c_max - c_min)/2, u_F (2) in units of F_max];
 * y = [the 14 states / their expected sizes + noise, a_x, a_y normalised] (the measured disturbances are fed
   to the controller, thesis 5.5.2; the deflection velocities are linear in the states, so not repeated);
@@ -87,6 +87,11 @@ class LpvWeights:
     # static output (dF/dt = (u_F - F) / tau_arb is one C1 row and one D12 entry, no new state), so the design
     # knows the 20 kN/s the commands are limited to; 0 = not weighted (the designs before this weight)
     arb_rate_size: float = 0.0
+    # common-mode heave road (issue 11, as in the H-inf + CA plant, controllers.generalized_plant): one more
+    # input, shaped by w_h/(s + w_h) with the corner below the body resonance, added to the road at all four
+    # wheels (one more state); 0 = none
+    heave_road_size: float = 0.0        # [m]
+    heave_road_hz: float = 0.5          # corner [Hz]
 
     def as_dict(self) -> dict:
         """The numbers (and the two choices), for the artifact's ``info["weights"]``.
@@ -98,11 +103,13 @@ class LpvWeights:
         for name in _LATER_FIELDS:
             if out[name] == 0.0:
                 del out[name]
+        if self.heave_road_size == 0.0:  # the corner of an absent heave road is not a design input
+            del out["heave_road_hz"]
         return out
 
 
 #: LpvWeights fields added after the shipped design lpv-hinf-28e4e7373c824b75 (omitted from as_dict at 0)
-_LATER_FIELDS = ("arb_rate_size",)
+_LATER_FIELDS = ("arb_rate_size", "heave_road_size")
 
 
 # expected sizes of the car states (normalisation of states and measurements)
@@ -218,7 +225,8 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     c_range = 0.5 * (p.damper_c_max - p.damper_c_min)
     f_max = p.arb_force_max
     nx_car, nc, na = 14, 4, 2
-    npl = nx_car + nc + na
+    nh = 1 if wt.heave_road_size > 0 else 0  # the heave road's state, after the actuator states
+    npl = nx_car + nc + na + nh
     # --- physical plant with scaled actuator states: xi = [x_car, c/c_range, F/F_max] ---------------------
     A0 = np.zeros((npl, npl))
     A0[:14, :14] = A_car
@@ -231,12 +239,17 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     B2p = np.zeros((npl, 6))
     B2p[14:18, :4] = np.eye(4) / p.damper_tau
     B2p[18:20, 4:6] = np.eye(2) / p.arb_tau
-    # disturbances w = [road_z 4, a_x, a_y, noise 14]
-    nw = 4 + 2 + 14
+    # disturbances w = [road_z 4, a_x, a_y, noise 14 (, heave road)]
+    nw = 4 + 2 + 14 + nh
     B1p = np.zeros((npl, nw))
     B1p[:14, 0:4] = B_um[:, 0:4] * wt.road_z
     B1p[:14, 4] = B_m[:, 0] * wt.a_x
     B1p[:14, 5] = B_m[:, 1] * wt.a_y
+    if nh:  # x_h' = w_h (size w - x_h); the road at every wheel gains x_h
+        wh = 2 * np.pi * wt.heave_road_hz
+        A0[20, 20] = -wh
+        B1p[20, 20] = wh * wt.heave_road_size
+        A0[:14, 20] = B_um[:, 0:4].sum(axis=1)
     # body accelerations [heave, roll, pitch]_acc = rows 1, 3, 5 of the derivative
     acc_rows = [1, 3, 5]
     # --- performance weights ----------------------------------------------------------------------
@@ -329,7 +342,7 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
         T = T * sc
     Ti = 1.0 / T
     names = ([f"x{i}" for i in range(14)] + [f"c_{c}" for c in ("fl", "fr", "rl", "rr")] + ["F_front", "F_rear"]
-             + [f"w{i}" for i in range(nwf)])
+             + ["road_heave"] * nh + [f"w{i}" for i in range(nwf)])
     return LpvPlant(
         A0=A0f * T[None, :] * Ti[:, None], dA=dAf * T[None, None, :] * Ti[None, :, None],
         B10=B10 * Ti[:, None], dB1=dB1 * Ti[None, :, None],

@@ -4,6 +4,8 @@ shipped 16-vertex design (controllers/designs) is not re-synthesised, but its st
 from its stored X, Y and re-verified on a frozen-rho grid; benchmarks/lpv_synthesis.py times its synthesis."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -187,3 +189,29 @@ def test_the_performance_output_names_match_the_plant_rows(params, overrides):
     wt = LpvWeights(**overrides)
     names = performance_output_names(wt)
     assert len(names) == lpv_generalized_plant(params, wt).C10.shape[0] == len(set(names))
+
+
+def test_the_heave_road_is_the_same_road_at_all_four_wheels(params):
+    """heave_road_size > 0 adds one input and one state: at any frozen rho, w_h -> z equals the four per-corner
+    road inputs together through the heave road's filter, (b_h w_h / (s + w_h)) / W_d * sum_c G_c(s); the other
+    channels are those of the plant without it; at its default 0 the design inputs are those of before."""
+    from controllers.lpv_model import LpvWeights, lpv_generalized_plant
+
+    base_w = lpv.WEIGHTS
+    w = dataclasses.replace(base_w, heave_road_size=0.5)
+    P0, P1 = lpv_generalized_plant(params, base_w), lpv_generalized_plant(params, w)
+    assert P1.A0.shape[0] == P0.A0.shape[0] + 1 and P1.B10.shape[1] == P0.B10.shape[1] + 1
+
+    def response(P, s, rho):
+        A, B1, C1, D11 = P.at(rho)
+        return C1 @ np.linalg.solve(s * np.eye(A.shape[0]) - A, B1) + D11
+
+    wh = 2 * np.pi * w.heave_road_hz
+    for f, rho in ((0.3, [0.0] * 4), (1.3, [0.5, -0.5, 0.2, 0.0]), (5.0, [0.5] * 4)):
+        s = 2j * np.pi * f
+        g0, g1 = response(P0, s, rho), response(P1, s, rho)
+        expected = (w.heave_road_size * wh / (s + wh)) / w.road_z * g0[:, 0:4].sum(axis=1)
+        np.testing.assert_allclose(g1[:, -1], expected, rtol=1e-8, atol=1e-10 * np.abs(expected).max())
+        np.testing.assert_allclose(g1[:, :-1], g0, rtol=1e-8, atol=1e-10 * np.abs(g0).max())
+    assert "heave_road_size" not in LpvWeights().as_dict() and "heave_road_hz" not in LpvWeights().as_dict()
+    assert w.as_dict()["heave_road_size"] == 0.5 and w.as_dict()["heave_road_hz"] == 0.5
