@@ -245,11 +245,11 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     B1p[:14, 0:4] = B_um[:, 0:4] * wt.road_z
     B1p[:14, 4] = B_m[:, 0] * wt.a_x
     B1p[:14, 5] = B_m[:, 1] * wt.a_y
-    if nh:  # x_h' = w_h (size w - x_h); the road at every wheel gains x_h
+    if nh:  # x_h' = w_h (w - x_h), x_h in units of the heave road's size; the road at every wheel gains size x_h
         wh = 2 * np.pi * wt.heave_road_hz
         A0[20, 20] = -wh
-        B1p[20, 20] = wh * wt.heave_road_size
-        A0[:14, 20] = B_um[:, 0:4].sum(axis=1)
+        B1p[20, 20] = wh
+        A0[:14, 20] = B_um[:, 0:4].sum(axis=1) * wt.heave_road_size
     # body accelerations [heave, roll, pitch]_acc = rows 1, 3, 5 of the derivative
     acc_rows = [1, 3, 5]
     # --- performance weights ----------------------------------------------------------------------
@@ -338,8 +338,14 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     if balance:
         A_t = (A0f * T[None, :]) / T[:, None]
         A_mid = A_t + np.abs(dAf * T[None, None, :] / T[None, :, None]).sum(0)  # include the rho coupling
-        _, (sc, _) = matrix_balance(np.abs(A_mid), permute=False, separate=True)
-        T = T * sc
+        # the heave road's state (already in units of its size) stays out of the balancing: it only feeds the
+        # car, and balancing it with the car rescales every road channel (Clarabel then fails)
+        keep = [i for i in range(n) if not (nh and i == 20)]
+        _, (sc, _) = matrix_balance(np.abs(A_mid[np.ix_(keep, keep)]), permute=False, separate=True)
+        T[keep] = T[keep] * sc
+        if nh:  # its column into the car no larger than the car's own largest entry
+            T[20] = min(1.0, np.abs(A_t[np.ix_(keep, keep)] * sc[None, :] / sc[:, None]).max()
+                        / np.abs(A0f[:14, 20] / T[:14]).max())
     Ti = 1.0 / T
     names = ([f"x{i}" for i in range(14)] + [f"c_{c}" for c in ("fl", "fr", "rl", "rr")] + ["F_front", "F_rear"]
              + ["road_heave"] * nh + [f"w{i}" for i in range(nwf)])
