@@ -28,13 +28,19 @@ from controllers.registry import synthesize  # noqa: E402
 from plant.params import load_params  # noqa: E402
 
 GROUPS = {"road": range(0, 4), "a_x": [4], "a_y": [5], "noise": range(6, 20)}
+HEAVE_ROAD = {"heave road": [20]}  # the 21st input of a plant with LpvWeights.heave_road_size > 0
+
+
+def groups(cl: control.StateSpace) -> dict:
+    """The disturbance groups of a closed loop (with the heave road's column when the plant has one)."""
+    return {**GROUPS, **HEAVE_ROAD} if cl.B.shape[1] > 20 else GROUPS
 
 
 def channel_norms(cl: control.StateSpace) -> np.ndarray:
     """H-infinity norm of each (output row, disturbance group) sub-channel."""
-    out = np.zeros((cl.C.shape[0], len(GROUPS)))
+    out = np.zeros((cl.C.shape[0], len(groups(cl))))
     for i in range(cl.C.shape[0]):
-        for j, cols in enumerate(GROUPS.values()):
+        for j, cols in enumerate(groups(cl).values()):
             cols = list(cols)
             sub = control.ss(cl.A, cl.B[:, cols], cl.C[[i]], cl.D[[i]][:, cols])
             out[i, j] = float(control.norm(sub, p="inf"))
@@ -54,8 +60,8 @@ def main() -> None:
             norms = channel_norms(cl)
             total = float(control.norm(cl, p="inf"))
             print(f"\nrho = {rho} m/s, closed-loop norm {total:.2f}\n")
-            print("| output | " + " | ".join(GROUPS) + " |")
-            print("|---|" + "---|" * len(GROUPS))
+            print("| output | " + " | ".join(groups(cl)) + " |")
+            print("|---|" + "---|" * len(groups(cl)))
             for r, vals in zip(rows, norms):
                 print(f"| {r} | " + " | ".join(f"{v:.2f}" for v in vals) + " |")
 
