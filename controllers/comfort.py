@@ -25,6 +25,8 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     """
     from . import lqr
 
+    if model not in LQR_MODELS:
+        raise ValueError(f"lqr-ca design model {model!r}: use one of {', '.join(LQR_MODELS)}")
     base = copy.deepcopy(lqr.THESIS_WEIGHTS)
     base["model"] = model
     base["allocation"] = "qp"

@@ -211,3 +211,5 @@ def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():
     assert road.fingerprint() != thesis.fingerprint()
     with pytest.raises(ValueError, match="design model"):
         comfort.problem("hinf-ca", {}, ["two-bumps"], model="arb-command")
+    with pytest.raises(ValueError, match="design model"):
+        comfort.problem("lqr-ca", {}, ["two-bumps"], model="heave-road")
