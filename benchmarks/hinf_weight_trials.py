@@ -12,7 +12,6 @@ training scenarios; the ranges are each metric's ratio to the best baseline over
 from __future__ import annotations
 
 import argparse
-import copy
 import json
 import sys
 import time
@@ -21,21 +20,20 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from controllers import comfort, evaluation, tuning  # noqa: E402
+from controllers import comfort, evaluation, hinf, tuning  # noqa: E402
+from controllers.generalized_plant import HinfWeights  # noqa: E402
 
 METRICS = {"W_k vert": "vertical_acc_wk_m_s2", "W_e roll": "roll_acc_we_rad_s2", "W_e pitch": "pitch_acc_we_rad_s2"}
 
 
 def weights_with(base: dict, overrides: dict) -> dict:
-    """``base`` with ``overrides`` applied (``"a.b"`` sets field ``b`` of the nested weight ``a``)."""
-    w = copy.deepcopy(base)
+    """``base`` with ``overrides`` applied by :func:`controllers.hinf.weights_with` (``"a.b"`` sets field ``b`` of
+    the first-order weight ``a``)."""
+    nested: dict = {}
     for key, value in overrides.items():
         head, _, field = key.partition(".")
-        if field:
-            w[head][field] = value
-        else:
-            w[head] = value
-    return w
+        nested[head] = {**nested.get(head, {}), field: value} if field else value
+    return hinf.weights_with(nested, HinfWeights.from_dict(base)).as_dict()
 
 
 def main() -> None:
