@@ -34,6 +34,10 @@ ISO comfort (issue 11)
     with a heavy W_k the worst-case gain gamma is the road -> heave channel near wheel hop, which no damper
     force of the design model reduces much, and every other channel goes slack.  An H-inf norm bounds the worst
     frequency; the ISO metric is an RMS over the road spectrum: the two objectives disagree in the damper channel.
+    ``HinfWeights.heave_road_bound`` > 0 adds a common-mode heave road whose heave peak sits at the body resonance;
+    tuned with it (``cosim tune --design-model heave-road``) the dampers do work for heave, but the heave channel
+    then sets gamma and the manoeuvre roll goes slack, so it is not the shipped set
+    (benchmarks/results/tune-hinf-ca-heave-road.md).
 """
 from __future__ import annotations
 
