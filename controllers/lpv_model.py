@@ -226,6 +226,7 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     f_max = p.arb_force_max
     nx_car, nc, na = 14, 4, 2
     nh = 1 if wt.heave_road_size > 0 else 0  # the heave road's state, after the actuator states
+    ih = nx_car + nc + na                     # its index (and its input's: after road, a_x, a_y, noise)
     npl = nx_car + nc + na + nh
     # --- physical plant with scaled actuator states: xi = [x_car, c/c_range, F/F_max] ---------------------
     A0 = np.zeros((npl, npl))
@@ -247,9 +248,9 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     B1p[:14, 5] = B_m[:, 1] * wt.a_y
     if nh:  # x_h' = w_h (w - x_h), x_h in units of the heave road's size; the road at every wheel gains size x_h
         wh = 2 * np.pi * wt.heave_road_hz
-        A0[20, 20] = -wh
-        B1p[20, 20] = wh
-        A0[:14, 20] = B_um[:, 0:4].sum(axis=1) * wt.heave_road_size
+        A0[ih, ih] = -wh
+        B1p[ih, nw - 1] = wh
+        A0[:14, ih] = B_um[:, 0:4].sum(axis=1) * wt.heave_road_size
     # body accelerations [heave, roll, pitch]_acc = rows 1, 3, 5 of the derivative
     acc_rows = [1, 3, 5]
     # --- performance weights ----------------------------------------------------------------------
@@ -340,12 +341,12 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
         A_mid = A_t + np.abs(dAf * T[None, None, :] / T[None, :, None]).sum(0)  # include the rho coupling
         # the heave road's state (already in units of its size) stays out of the balancing: it only feeds the
         # car, and balancing it with the car rescales every road channel (Clarabel then fails)
-        keep = [i for i in range(n) if not (nh and i == 20)]
+        keep = [i for i in range(n) if not (nh and i == ih)]
         _, (sc, _) = matrix_balance(np.abs(A_mid[np.ix_(keep, keep)]), permute=False, separate=True)
         T[keep] = T[keep] * sc
         if nh:  # its column into the car no larger than the car's own largest entry
-            T[20] = min(1.0, np.abs(A_t[np.ix_(keep, keep)] * sc[None, :] / sc[:, None]).max()
-                        / np.abs(A0f[:14, 20] / T[:14]).max())
+            T[ih] = min(1.0, np.abs(A_t[np.ix_(keep, keep)] * sc[None, :] / sc[:, None]).max()
+                        / np.abs(A0f[:14, ih] / T[:14]).max())
     Ti = 1.0 / T
     names = ([f"x{i}" for i in range(14)] + [f"c_{c}" for c in ("fl", "fr", "rl", "rr")] + ["F_front", "F_rear"]
              + ["road_heave"] * nh + [f"w{i}" for i in range(nwf)])
