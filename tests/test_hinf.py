@@ -198,7 +198,9 @@ def test_heave_road_is_the_same_road_at_all_four_wheels(params, plant):
         G = P(s)
         per_corner = sum(G[:, labels.index(f"w_road_{c}")] for c in ("fl", "fr", "rl", "rr"))
         expected = (w.heave_road_bound * wh / (s + wh)) / (w.road_bound * wr / (s + wr)) * per_corner
-        np.testing.assert_allclose(G[:, labels.index("w_road_heave")], expected, rtol=1e-6, atol=1e-9)
+        # entries that are zero in exact arithmetic come out at ~1e-8 of the column's size, depending on the BLAS
+        np.testing.assert_allclose(G[:, labels.index("w_road_heave")], expected, rtol=1e-6,
+                                   atol=1e-7 * np.abs(expected).max())
     # and the plant without it is the plant of the weights without it
     G0, G1 = plant(2j * np.pi * 1.3), P(2j * np.pi * 1.3)
     keep = [labels.index(n) for n in EXOGENOUS + CONTROL_INPUTS]
