@@ -57,7 +57,10 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     """H-inf + CA: ISO W_k / W_e weights in the generalized plant, the ``"qp"`` allocation; 11 log-scaled scalars.
 
     ``model="heave-road"`` (the common-mode heave road in the generalized plant; tuned, not shipped:
-    ``benchmarks/results/tune-hinf-ca-heave-road.md``) adds a 12th, the heave road's size.
+    ``benchmarks/results/tune-hinf-ca-heave-road.md``) adds a 12th, the heave road's size, and starts the
+    damper effort size at 1000 N (the by-hand trials' choice there).  ``"feedforward"`` turns on the static a_y
+    feed-forward on the ARB commands (``HinfWeights.ay_feedforward``) with the same scalars;
+    ``"heave-road+feedforward"`` does both.
     """
     from . import hinf
 
@@ -65,6 +68,10 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
         raise ValueError(f"hinf-ca design model {model!r}: use one of {', '.join(HINF_MODELS)}")
     w = hinf.WEIGHTS.as_dict()
     w.update(heave_weighting="iso", roll_acc_weighting="iso", pitch_acc_scale=1.0, allocation="qp")
+    parts = model.split("+")
+    if "feedforward" in parts:
+        w["ay_feedforward"] = True
+    heave_road = "heave-road" in parts
     lg = math.log10
     params = [
         TunedParameter("W_k heave size", ("heave_acc_scale",), -2.0, 0.5, lg(w["heave_acc_scale"])),
@@ -73,20 +80,21 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
         TunedParameter("roll size", ("roll", "scale"), -3.0, -1.0, lg(w["roll"]["scale"])),
         TunedParameter("roll rate size", ("roll_rate", "scale"), -2.0, 0.0, lg(w["roll_rate"]["scale"])),
         TunedParameter("deflection size", ("deflection_scale",), -2.3, -0.5, lg(w["deflection_scale"])),
-        TunedParameter("W_u damper size", ("damper_force_scale",), 1.5, 3.5, lg(w["damper_force_scale"])),
+        TunedParameter("W_u damper size", ("damper_force_scale",), 1.5, 3.5,
+                       3.0 if heave_road else lg(w["damper_force_scale"])),
         TunedParameter("W_u ARB size", ("arb_force_scale",), 2.8, 4.2, lg(w["arb_force_scale"])),
         TunedParameter("road bandwidth", ("road_bandwidth_hz",), -0.5, 1.3, lg(w["road_bandwidth_hz"])),
         TunedParameter("allocation regularisation", ("alloc_reg",), -3.0, 0.5, lg(w["alloc_reg"])),
         TunedParameter("damper boost", ("damper_boost",), 0.0, 0.6, 0.0),
     ]
-    if model == "heave-road":  # corner 0.5 Hz, below the body resonance: benchmarks/results/hinf-road-shaping.md
+    if heave_road:  # corner 0.5 Hz, below the body resonance: benchmarks/results/hinf-road-shaping.md
         params.insert(9, TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)))
     return w, params
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
 LQR_MODELS = ("thesis", "arb-command")
-HINF_MODELS = ("thesis", "heave-road")
+HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}

@@ -23,6 +23,12 @@ Blocks and signals (everything below is the *scaled* problem that ``control.hinf
   (``benchmarks/results/hinf-road-shaping.md``).
 * a_x, a_y: measured disturbances (5.5.2): inputs of the car and, through their own small sensor noise,
   measurements handed to the controller (feed-forward).
+* static a_y feed-forward (issue 11, opt-in with ``ay_feedforward``): the ARB forces that hold the car level in a
+  steady turn, U_y a_y (the LQR's equilibrium, :func:`controllers.lqr.feedforward_maps`: zero roll, zero damper
+  force, the roll moment shared front / rear), are added to the ARB commands ahead of their actuators, so the
+  synthesis designs the feedback around a car that already leans no more in a steady turn.  The controller
+  adds the same U_y to its a_y measurement (``ay_feedforward_gain``); the feedback's effort weight sees only its
+  own part.
 * noise: W_n (5.13) on every measured state; the measurement is divided by the noise level so every noise
   channel enters y with unit gain (D21 = [*, I], full row rank) and y is dimensionless.
 * performance: W_k (5.11, second-order ISO 2631 approximation) on the heave acceleration, first-order (3.31)
@@ -125,13 +131,22 @@ class HinfWeights:
     alloc_pitch: float = 1.0
     alloc_reg: float = 0.05
     damper_boost: float = 1.0
+    # static a_y feed-forward on the ARB commands (module docstring); False: none
+    ay_feedforward: bool = False
+    # synthesis: the central (minimum-entropy) controller at gamma = gamma_relax * the smallest certified gamma;
+    # 1 = the thesis's near-optimal design, larger = closer to the H2 (LQG) design of the same plant
+    gamma_relax: float = 1.0
 
     def as_dict(self) -> dict:
-        """The weight set as plain data; the heave-road fields only when that input is on (so the designs
-        made before it existed keep their hashes)."""
+        """The weight set as plain data; the heave-road fields only when that input is on, ``gamma_relax`` only
+        when it is not 1 (so the designs made before they existed keep their hashes)."""
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
+        if self.gamma_relax == 1.0:
+            del d["gamma_relax"]
+        if not self.ay_feedforward:
+            del d["ay_feedforward"]
         return d
 
     def exogenous(self) -> list[str]:
@@ -175,6 +190,20 @@ def _named_ss(tf, inp, out, name):
     return control.ss(sys.A, sys.B, sys.C, sys.D, inputs=[inp], outputs=[out], name=name)
 
 
+def ay_feedforward_gain(p: VehicleParams) -> np.ndarray:
+    """ARB forces [front, rear] per unit lateral acceleration [N / (m/s^2)] that hold the design model level in a
+    steady turn: zero roll, zero damper force, the roll moment shared equally (the LQR's a_y equilibrium)."""
+    from .lqr import feedforward_maps
+
+    car = full_car_model(p, nominal_damping=True)
+    B = np.asarray(car.B)
+    labels = list(car.input_labels)
+    Bf = B[:, [labels.index(f) for f in ACTUATOR_FORCES]]
+    Bm = B[:, [labels.index("a_x"), labels.index("a_y")]]
+    _, U = feedforward_maps(p, np.asarray(car.A), Bf, Bm, 0.5)
+    return U[4:6, 1].copy()
+
+
 def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> control.StateSpace:
     """The generalized plant P (Fig. 3.5) of the H-infinity + CA design, scaled.
 
@@ -196,8 +225,16 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
     blocks = [car]
     # actuators: F = force_scale / (tau s + 1) * u  (5.2.1)
     taus = [p.damper_tau] * 4 + [p.arb_tau] * 2
+    arbs = CONTROL_INPUTS[4:6]
     for u, f, tau in zip(CONTROL_INPUTS, ACTUATOR_FORCES, taus):
-        blocks.append(_named_ss(control.tf([w.force_scale], [tau, 1.0]), u, f, f"act_{f}"))
+        cmd = f"{u}_cmd" if w.ay_feedforward and u in arbs else u
+        blocks.append(_named_ss(control.tf([w.force_scale], [tau, 1.0]), cmd, f, f"act_{f}"))
+    if w.ay_feedforward:  # ARB command = feedback + U_y a_y (in force_scale units)
+        gains = ay_feedforward_gain(p) / w.force_scale
+        blocks.append(control.ss(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((2, 0)), gains.reshape(2, 1),
+                                 inputs=["a_y"], outputs=[f"ff_{u}" for u in arbs], name="ay_feedforward"))
+        for u in arbs:
+            blocks.append(control.summing_junction([u, f"ff_{u}"], f"{u}_cmd", name=f"{u}_sum"))
     # road shaping: x' = -w_r x + w_r W_d w; z_r = x; z_r' = w_r (W_d w - x)
     wr = 2 * np.pi * w.road_bandwidth_hz
     heave_road = w.heave_road_bound > 0
@@ -267,5 +304,5 @@ def dimensions(w: HinfWeights | None = None) -> dict:
     return {"nw": nw, "nu": len(CONTROL_INPUTS), "nz": nz, "ny": len(MEAS_OUTPUTS)}
 
 
-__all__ = ["HinfWeights", "FirstOrderSpec", "generalized_plant", "dimensions", "EXOGENOUS", "CONTROL_INPUTS",
-           "PERF_OUTPUTS", "MEAS_OUTPUTS", "MEASURED", "ROAD_INPUTS", "ACC_INPUTS", "NOISE_INPUTS"]
+__all__ = ["HinfWeights", "FirstOrderSpec", "generalized_plant", "ay_feedforward_gain", "dimensions", "EXOGENOUS",
+           "CONTROL_INPUTS", "PERF_OUTPUTS", "MEAS_OUTPUTS", "MEASURED", "ROAD_INPUTS", "ACC_INPUTS", "NOISE_INPUTS"]

@@ -54,7 +54,7 @@ from plant.signals import MEASUREMENTS, per_corner
 from .allocation import ArbRateLimit, BoxQp, allocate, qp_damping
 from .anti_windup import ArbModelRecovery, anti_windup_model
 from .artifact import DesignArtifact
-from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, generalized_plant
+from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, ay_feedforward_gain, generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
 
 DESIGN_VERSION = "hinf-ca-3"
@@ -127,12 +127,16 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
     started = time.perf_counter()
     P = generalized_plant(params, weights)
     nmeas, ncon = len(MEASURED), len(CONTROL_INPUTS)
-    K, gamma, rcond = hinfsyn(P, nmeas, ncon)
+    K, gamma, rcond = hinfsyn(P, nmeas, ncon, relax=weights.gamma_relax)
     full_order = K.nstates
     if reduce_order is not None and reduce_order < K.nstates:
         K = control.balred(K, reduce_order, method="truncate")
     syn_time = time.perf_counter() - started
     Kp = _physical_controller(K, weights)
+    if weights.ay_feedforward:  # the static a_y feed-forward the plant was designed with: a_y -> ARB forces
+        Dp = np.array(Kp.D)
+        Dp[4:6, MEASURED.index("a_y")] += ay_feedforward_gain(params)
+        Kp = control.ss(Kp.A, Kp.B, Kp.C, Dp)
     Kd = Kp.sample(sample_time, method="bilinear")
     # run-time matrices read the full 20-vector of MEASUREMENTS (deflection rates are not used by K)
     Bd = np.zeros((Kd.nstates, len(MEASUREMENTS)))
@@ -147,9 +151,12 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         "weights": weights.as_dict(),
         "weight_notes": WEIGHT_NOTES,
         "gamma": float(gamma),
+        **({"gamma_optimal": float(gamma / weights.gamma_relax)} if weights.gamma_relax > 1 else {}),
         "rcond": [float(r) for r in np.atleast_1d(rcond)],
         "solver": "slycot sb10ad (the routine of control.hinfsyn): job 1 bisection from 1e3, then job 4 at the "
-                  "smallest gamma = 1.03^k gamma_est certified by control.norm",
+                  "smallest gamma = 1.03^k gamma_est certified by control.norm"
+                  + (f", the central controller at {weights.gamma_relax:g} x that gamma"
+                     if weights.gamma_relax > 1 else ""),
         "status": "optimal" if np.isfinite(gamma) else "failed",
         "synthesis_time_s": syn_time,
         "generalized_plant_order": P.nstates,
@@ -201,7 +208,7 @@ def weights_with(overrides: dict, base: HinfWeights | None = None) -> HinfWeight
 
 
 def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
-            gtol: float = 1e-3) -> tuple[control.StateSpace, float, np.ndarray]:
+            gtol: float = 1e-3, relax: float = 1.0) -> tuple[control.StateSpace, float, np.ndarray]:
     """H-inf synthesis with SLICOT sb10ad (the routine behind ``control.hinfsyn``), with a verified gamma.
 
     ``control.hinfsyn`` starts sb10ad at gamma = 1e100 with job 3 (bisection, then a scan): 30-60 s on this
@@ -211,6 +218,11 @@ def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
     loop norm, computed independently (``control.norm``, Hamiltonian bisection), is <= gamma: the reported
     gamma is a certified bound, ||F_l(P, K)||_inf <= gamma (if no job-4 controller below the achieved norm of
     the bisection's own controller passes, that controller and its norm are returned).
+
+    ``relax`` > 1 returns instead the central controller at gamma = relax * that bound (sb10ad job 4).  The
+    central controller minimises the entropy of the closed loop at its gamma, an upper bound on its squared H2
+    norm that tends to it as gamma grows (Mustafa & Glover 1990): relax trades the worst frequency for the RMS
+    over all frequencies, from the thesis's near-optimal design (1) towards the LQG design of the same plant.
 
     Returns
     -------
@@ -245,10 +257,26 @@ def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
         K = control.StateSpace(*out[1:5])
         CL = P.lft(K)
         if np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= gamma:
-            return K, float(gamma), np.asarray(out[9])
+            return _relaxed(P, nmeas, ncon, (K, float(gamma), np.asarray(out[9])), relax)
     if np.isfinite(n1):
-        return K1, n1 * (1 + 1e-9), np.asarray(out1[9])
+        return _relaxed(P, nmeas, ncon, (K1, n1 * (1 + 1e-9), np.asarray(out1[9])), relax)
     raise RuntimeError(f"hinf-ca: no certified controller up to gamma = {gamma:.3g}")
+
+
+def _relaxed(P: control.StateSpace, nmeas: int, ncon: int, best: tuple, relax: float) -> tuple:
+    """The central controller at relax * the certified gamma of ``best`` (checked like it), or ``best``."""
+    if relax <= 1.0:
+        return best
+    from slycot import sb10ad
+
+    gamma = relax * best[1]
+    out = sb10ad(P.nstates, P.ninputs, P.noutputs, ncon, nmeas, gamma, P.A, P.B, P.C, P.D, job=4)
+    K = control.StateSpace(*out[1:5])
+    CL = P.lft(K)
+    if np.max(CL.poles().real) >= 0 or control.norm(CL, p="inf") > gamma:
+        raise RuntimeError(f"hinf-ca: the central controller at gamma = {gamma:.4g} ({relax:g} x the optimum) "
+                           "fails its closed-loop check")
+    return K, float(gamma), np.asarray(out[9])
 
 
 def hinf_norm(sys: control.StateSpace, n_freq: int = 400) -> float:

@@ -218,3 +218,74 @@ def test_heave_road_peaks_at_the_body_resonance_the_corner_road_at_tyre_hop(para
              for name in ("w_road_heave", "w_road_fl")}
     assert 0.8 < freqs[np.argmax(gains["w_road_heave"])] < 2.5
     assert 8.0 < freqs[np.argmax(gains["w_road_fl"])] < 14.0
+
+
+def test_ay_feedforward_holds_the_design_model_level_in_a_steady_turn(params):
+    """U_y (``ay_feedforward_gain``): with those ARB forces and no damper force, a steady a_y leaves the linear
+    car without roll, and the two ARBs share the roll moment equally."""
+    from controllers.generalized_plant import ACTUATOR_FORCES, ay_feedforward_gain
+    from plant.linear_model import full_car_model
+
+    u = ay_feedforward_gain(params)
+    assert u[0] == pytest.approx(u[1]) and abs(u[0]) > 100.0  # N per m/s^2
+    car = full_car_model(params, nominal_damping=True)
+    labels = list(car.input_labels)
+    B = np.asarray(car.B)
+    b = B[:, labels.index("a_y")] + B[:, [labels.index(f) for f in ACTUATOR_FORCES[4:6]]] @ u
+    x = -np.linalg.solve(np.asarray(car.A), b)  # steady state at a_y = 1 m/s^2
+    assert abs(x[list(car.state_labels).index("roll")]) < 1e-12
+    passive = -np.linalg.solve(np.asarray(car.A), B[:, labels.index("a_y")])
+    assert abs(passive[list(car.state_labels).index("roll")]) > 1e-3  # the car does lean without it
+
+
+def test_ay_feedforward_changes_only_the_arb_commands_path(params, plant):
+    """With ``ay_feedforward`` the plant's a_y input drives the ARBs by U_y (its steady roll output is gone); every
+    other input-output pair and the weight record of the shipped set are unchanged."""
+    from dataclasses import replace
+
+    assert "ay_feedforward" not in hinf.WEIGHTS.as_dict()
+    w = replace(hinf.WEIGHTS, ay_feedforward=True)
+    assert w.as_dict()["ay_feedforward"] is True
+    P = generalized_plant(params, w)
+    assert P.nstates == plant.nstates and list(P.input_labels) == list(plant.input_labels)
+    iw = list(plant.input_labels).index("w_ay")
+    iroll = list(plant.output_labels).index("z_roll")
+    assert abs(plant.dcgain()[iroll, iw]) > 1e-2
+    assert abs(P.dcgain()[iroll, iw]) < 1e-9
+    for f in (0.3, 1.5, 8.0):
+        G0, G1 = plant(2j * np.pi * f), P(2j * np.pi * f)
+        keep = [k for k in range(plant.ninputs) if k != iw]
+        np.testing.assert_allclose(G1[:, keep], G0[:, keep], rtol=1e-9, atol=1e-9 * np.abs(G0).max())
+
+
+def test_ay_feedforward_design_adds_u_y_to_its_a_y_gain(params):
+    """The designed controller carries the feed-forward as its static a_y -> ARB gain, and its linear closed loop
+    still holds the car level in a steady turn."""
+    from dataclasses import replace
+
+    from controllers.generalized_plant import ay_feedforward_gain
+
+    w = replace(hinf.WEIGHTS, ay_feedforward=True)
+    art = hinf.design(params, weights=w)
+    ia = MEASURED.index("a_y")
+    P = generalized_plant(params, w)
+    K, _, _ = hinf.hinfsyn(P, len(MEASURED), len(CONTROL_INPUTS))
+    feedback = np.asarray(K.D)[4:6, ia] * w.force_scale / w.noise_levels()[ia]
+    np.testing.assert_allclose(art.matrices["Dc"][4:6, ia] - feedback, ay_feedforward_gain(params), rtol=1e-6)
+    cl = hinf.linear_closed_loop(art, params)
+    roll = cl.dcgain()[list(cl.output_labels).index("roll"), list(cl.input_labels).index("a_y")]
+    assert abs(roll) < 0.05 * 2.25 / 6.25 * np.pi / 180
+
+
+def test_gamma_relax_returns_the_central_controller_at_the_larger_gamma(plant):
+    """``hinfsyn(relax=r)``: the certified gamma is r times the near-optimal one and the closed loop meets it; the
+    weight record leaves ``gamma_relax`` out at 1."""
+    import control
+
+    nm, nc = len(MEASURED), len(CONTROL_INPUTS)
+    _, g1, _ = hinf.hinfsyn(plant, nm, nc)
+    K2, g2, _ = hinf.hinfsyn(plant, nm, nc, relax=2.0)
+    assert g2 == pytest.approx(2.0 * g1)
+    CL = plant.lft(K2)
+    assert np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= g2
+    assert "gamma_relax" not in hinf.WEIGHTS.as_dict()

@@ -213,3 +213,21 @@ def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():
         comfort.problem("hinf-ca", {}, ["two-bumps"], model="arb-command")
     with pytest.raises(ValueError, match="design model"):
         comfort.problem("lqr-ca", {}, ["two-bumps"], model="heave-road")
+
+
+def test_the_feedforward_models_turn_on_the_a_y_feed_forward():
+    """``--design-model feedforward`` keeps the eleven scalars with the a_y feed-forward on; with
+    ``heave-road+feedforward`` the heave road's size joins them and the damper effort size starts at 1000 N."""
+    from controllers import comfort, hinf
+
+    ff = comfort.problem("hinf-ca", {}, ["two-bumps"], model="feedforward")
+    both = comfort.problem("hinf-ca", {}, ["two-bumps"], model="heave-road+feedforward")
+    assert len(ff.parameters) == 11 and len(both.parameters) == 12
+    w_ff = hinf.weights_with(ff.spec([p.start for p in ff.parameters])["weights"])
+    w_both = hinf.weights_with(both.spec([p.start for p in both.parameters])["weights"])
+    assert w_ff.ay_feedforward and w_ff.heave_road_bound == 0.0
+    assert w_both.ay_feedforward and w_both.heave_road_bound == pytest.approx(1.5)
+    assert w_both.damper_force_scale == pytest.approx(1000.0)
+    thesis = comfort.problem("hinf-ca", {}, ["two-bumps"])
+    assert not hinf.weights_with(thesis.spec([p.start for p in thesis.parameters])["weights"]).ay_feedforward
+    assert len({ff.fingerprint(), both.fingerprint(), thesis.fingerprint()}) == 3

@@ -30,6 +30,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Callable, Sequence
 
+from controllers.comfort import DESIGN_MODELS
 from cosim.master.errors import ConfigurationError
 from cosim.master.results import write_text_atomic
 
@@ -114,9 +115,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="initial step, fraction of each parameter's range: CMA-ES sigma or compass step "
                         "(default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
-    p.add_argument("--design-model", default=None, choices=["thesis", "arb-command", "heave-road"],
+    p.add_argument("--design-model", default=None, choices=sorted({m for ms in DESIGN_MODELS.values() for m in ms}),
                    help="the design model searched (default thesis); lqr-ca: arb-command adds the ARB command-rate "
-                        "weight; hinf-ca: heave-road adds a common-mode heave road and its size")
+                        "weight; hinf-ca: heave-road adds a common-mode heave road and its size, feedforward the "
+                        "static a_y feed-forward on the ARB commands, heave-road+feedforward both")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
