@@ -195,6 +195,12 @@ def print_stop_contacts(runs: dict, ref: dict, names) -> None:
         print(f"| {s} | {gaps} | " + " | ".join(cells) + " |")
 
 
+def _record_label(path: str) -> str:
+    """A tuning record's name in the tables: its run folder for ``OUT/tuning.json``, else its file name's stem."""
+    p = Path(path)
+    return p.parent.name if p.name == "tuning.json" else p.stem
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="lqr-ca,hinf-ca,lpv-hinf")
@@ -212,7 +218,7 @@ def main() -> None:
     for path in args.record:
         try:
             rec = json.loads(Path(path).read_text())
-            variants.append((f"{rec['controller']} ({Path(path).parent.name})", rec["controller"],
+            variants.append((f"{rec['controller']} ({_record_label(path)})", rec["controller"],
                              rec["best"]["weights"]))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"--record {path}: not a readable tuning record ({type(exc).__name__}: {exc})") from None
