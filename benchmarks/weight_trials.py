@@ -74,9 +74,12 @@ def main() -> None:
         score, b = tuning.objective(result, ref, scenarios)
         ranges = []
         for key in METRICS.values():
-            r = [v for k, v in b["ratios"].items() if k.endswith("|" + key)]
+            r = [v for k, v in b.get("ratios", {}).items() if k.endswith("|" + key)]
             ranges.append(f"{min(r):.2f}–{max(r):.2f}" if r else "-")
         hard = ", ".join(sorted(b["hard"])) or "none"
+        if "wins" not in b:  # no run scored (the synthesis failed)
+            print(f"| `{json.dumps(overrides)}` | {score:.2f} | - | - | - | {hard} | " + " | ".join(ranges) + " |")
+            continue
         print(f"| `{json.dumps(overrides)}` | {score:.2f} | {b['wins']}/{b['pairs']} | {b['worst_ratio']:.3f} | "
               f"{b['worst_pitch_ratio']:.3f} | {hard} | " + " | ".join(ranges) + " |")
     print(f"\n{len(specs)} trials, {time.perf_counter() - t0:.0f} s on {args.processes} processes")

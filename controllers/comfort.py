@@ -60,7 +60,8 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     ``benchmarks/results/tune-hinf-ca-heave-road.md``) adds a 12th, the heave road's size, and starts the
     damper effort size at 1000 N (the by-hand trials' choice there).  ``"feedforward"`` turns on the static a_y
     feed-forward on the ARB commands (``HinfWeights.ay_feedforward``) with the same scalars;
-    ``"heave-road+feedforward"`` does both.
+    ``"heave-road+feedforward"`` does both (``benchmarks/results/tune-hinf-ca-heave-road-ff.md``), and
+    ``"heave-road+roll-road+feedforward"`` adds the common-mode roll road (left +, right -) and its size.
     """
     from . import hinf
 
@@ -72,6 +73,7 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     if "feedforward" in parts:
         w["ay_feedforward"] = True
     heave_road = "heave-road" in parts
+    roll_road = "roll-road" in parts
     lg = math.log10
     params = [
         TunedParameter("W_k heave size", ("heave_acc_scale",), -2.0, 0.5, lg(w["heave_acc_scale"])),
@@ -89,12 +91,14 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     ]
     if heave_road:  # corner 0.5 Hz, below the body resonance: benchmarks/results/hinf-road-shaping.md
         params.insert(9, TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)))
+    if roll_road:  # the same corner; the one-sided bumps' roll at the roll resonance
+        params.insert(10, TunedParameter("roll road size", ("roll_road_bound",), -1.5, 1.0, lg(0.5)))
     return w, params
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
 LQR_MODELS = ("thesis", "arb-command")
-HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward")
+HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}

@@ -21,6 +21,9 @@ Blocks and signals (everything below is the *scaled* problem that ``control.hinf
   ISO 8608 road's), added to the road at all four wheels.  Its heave peak sits at the body resonance, where a
   damper helps; the per-corner road's sits at the tyre-hop invariant point, where none does
   (``benchmarks/results/hinf-road-shaping.md``).
+* common-mode roll road (opt-in with ``roll_road_bound`` > 0): one more input w_road_roll through the same
+  low-pass as the heave road, added to the left wheels' road and subtracted from the right ones', so the
+  road-induced roll (the one-sided bumps) peaks at the roll resonance as the heave road's heave does.
 * a_x, a_y: measured disturbances (5.5.2): inputs of the car and, through their own small sensor noise,
   measurements handed to the controller (feed-forward).
 * static a_y feed-forward (issue 11, opt-in with ``ay_feedforward``): the ARB forces that hold the car level in a
@@ -108,6 +111,7 @@ class HinfWeights:
     road_bandwidth_hz: float = 10.0                   # road shaping filter w_r/(s + w_r)
     heave_road_bound: float = 0.0                     # common-mode heave road [m]; 0: no such input
     heave_road_bandwidth_hz: float = 0.5              # its shaping filter w_h/(s + w_h)
+    roll_road_bound: float = 0.0                      # common-mode roll road [m], left + / right -; 0: none
     a_x_bound: float = 4.0                            # [m/s^2]
     a_y_bound: float = 7.0                            # [m/s^2]
     # measurement noise (5.13); a_x, a_y sensor noise is ours (an accelerometer, ~0.05 m/s^2)
@@ -143,6 +147,8 @@ class HinfWeights:
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
+        if self.roll_road_bound <= 0:
+            del d["roll_road_bound"]
         if self.gamma_relax == 1.0:
             del d["gamma_relax"]
         if not self.ay_feedforward:
@@ -151,7 +157,8 @@ class HinfWeights:
 
     def exogenous(self) -> list[str]:
         """The exogenous inputs w of this weight set, in the plant's order."""
-        return EXOGENOUS + (["w_road_heave"] if self.heave_road_bound > 0 else [])
+        return (EXOGENOUS + (["w_road_heave"] if self.heave_road_bound > 0 else [])
+                + (["w_road_roll"] if self.roll_road_bound > 0 else []))
 
     @classmethod
     def from_dict(cls, data: dict) -> "HinfWeights":
@@ -237,21 +244,24 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
             blocks.append(control.summing_junction([u, f"ff_{u}"], f"{u}_cmd", name=f"{u}_sum"))
     # road shaping: x' = -w_r x + w_r W_d w; z_r = x; z_r' = w_r (W_d w - x)
     wr = 2 * np.pi * w.road_bandwidth_hz
-    heave_road = w.heave_road_bound > 0
-    own = "_own" if heave_road else ""  # with a heave road, each wheel's road is its own plus the common one
+    common = [(name, bound) for name, bound in (("heave", w.heave_road_bound), ("roll", w.roll_road_bound))
+              if bound > 0]
+    own = "_own" if common else ""  # with a common-mode road, each wheel's road is its own plus the common ones
     for c in CORNERS:
         blocks.append(control.ss([[-wr]], [[wr * w.road_bound]], [[1.0], [-wr]], [[0.0], [wr * w.road_bound]],
                                  inputs=[f"w_road_{c}"], outputs=[f"road_z_{c}{own}", f"road_v_{c}{own}"],
                                  name=f"road_{c}"))
-    if heave_road:
-        wh, bh = 2 * np.pi * w.heave_road_bandwidth_hz, w.heave_road_bound
-        blocks.append(control.ss([[-wh]], [[wh * bh]], [[1.0], [-wh]], [[0.0], [wh * bh]],
-                                 inputs=["w_road_heave"], outputs=["road_z_heave", "road_v_heave"],
-                                 name="road_heave"))
+    wh = 2 * np.pi * w.heave_road_bandwidth_hz
+    for name, bound in common:
+        blocks.append(control.ss([[-wh]], [[wh * bound]], [[1.0], [-wh]], [[0.0], [wh * bound]],
+                                 inputs=[f"w_road_{name}"], outputs=[f"road_z_{name}", f"road_v_{name}"],
+                                 name=f"road_{name}"))
+    if common:
         for c in CORNERS:
             for q in ("z", "v"):
-                blocks.append(control.summing_junction([f"road_{q}_{c}_own", f"road_{q}_heave"],
-                                                       f"road_{q}_{c}", name=f"road_{q}_{c}_sum"))
+                terms = [f"road_{q}_{c}_own"] + [
+                    ("-" if name == "roll" and c.endswith("r") else "") + f"road_{q}_{name}" for name, _ in common]
+                blocks.append(control.summing_junction(terms, f"road_{q}_{c}", name=f"road_{q}_{c}_sum"))
     blocks.append(_gain_block([w.a_x_bound, w.a_y_bound], ACC_INPUTS, ["a_x", "a_y"], "acc_bound"))
     # measurements y = m / noise + n  (5.13)
     noise = w.noise_levels()

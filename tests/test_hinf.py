@@ -289,3 +289,24 @@ def test_gamma_relax_returns_the_central_controller_at_the_larger_gamma(plant):
     CL = plant.lft(K2)
     assert np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= g2
     assert "gamma_relax" not in hinf.WEIGHTS.as_dict()
+
+
+def test_roll_road_is_the_heave_road_with_the_right_wheels_reversed(params):
+    """w_road_roll -> z equals the left wheels' roads minus the right wheels', through the heave road's filter; it is
+    off (and out of the weight record) by default."""
+    from dataclasses import replace
+
+    assert "roll_road_bound" not in hinf.WEIGHTS.as_dict()
+    w = replace(hinf.WEIGHTS, heave_road_bound=1.5, roll_road_bound=0.3)
+    assert w.exogenous()[-2:] == ["w_road_heave", "w_road_roll"] and w.as_dict()["roll_road_bound"] == 0.3
+    P = generalized_plant(params, w)
+    labels = list(P.input_labels)
+    wr, wh = 2 * np.pi * w.road_bandwidth_hz, 2 * np.pi * w.heave_road_bandwidth_hz
+    for f in (0.5, 1.3, 6.0):
+        s = 2j * np.pi * f
+        G = P(s)
+        left = G[:, labels.index("w_road_fl")] + G[:, labels.index("w_road_rl")]
+        right = G[:, labels.index("w_road_fr")] + G[:, labels.index("w_road_rr")]
+        expected = (w.roll_road_bound * wh / (s + wh)) / (w.road_bound * wr / (s + wr)) * (left - right)
+        np.testing.assert_allclose(G[:, labels.index("w_road_roll")], expected, rtol=1e-6,
+                                   atol=1e-7 * np.abs(expected).max())

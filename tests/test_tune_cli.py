@@ -231,3 +231,7 @@ def test_the_feedforward_models_turn_on_the_a_y_feed_forward():
     thesis = comfort.problem("hinf-ca", {}, ["two-bumps"])
     assert not hinf.weights_with(thesis.spec([p.start for p in thesis.parameters])["weights"]).ay_feedforward
     assert len({ff.fingerprint(), both.fingerprint(), thesis.fingerprint()}) == 3
+    roll = comfort.problem("hinf-ca", {}, ["two-bumps"], model="heave-road+roll-road+feedforward")
+    assert [p.name for p in roll.parameters][9:11] == ["heave road size", "roll road size"]
+    w_roll = hinf.weights_with(roll.spec([p.start for p in roll.parameters])["weights"])
+    assert w_roll.roll_road_bound == pytest.approx(0.5) and w_roll.exogenous()[-1] == "w_road_roll"
