@@ -40,7 +40,10 @@ ISO comfort (issue 11)
     (benchmarks/results/tune-hinf-ca-heave-road.md).
     ``HinfWeights.ay_feedforward`` adds the LQR's static a_y feed-forward U_y (the ARB forces that hold the car
     level in a steady turn) to the ARB commands, in the generalized plant and as the controller's a_y -> ARB gain,
-    so the feedback is designed around a car that no longer leans in a steady turn.
+    so the feedback is designed around a car that no longer leans in a steady turn.  With the heave road it keeps
+    the heave-road gains and buys part of the roll back, not enough to ship; ``roll_road_bound`` > 0 (a common-mode
+    roll road, left + / right -) makes the ARBs hold the body level over one-sided bumps, into the bump stops
+    (benchmarks/results/tune-hinf-ca-heave-road-ff.md).
     ``HinfWeights.gamma_relax`` > 1 returns the central controller at that multiple of the optimal gamma (towards
     the H2 design of the same plant); on the shipped set, 1.5-10 x moved the tuner's score 8.42 -> 8.46-8.47 and
     no end of a metric's range by more than 0.02 (benchmarks/weight_trials.py), so the design is held by the
