@@ -46,8 +46,12 @@ def test_gain_solves_riccati_with_cross_term(params, artifact):
     P, K = m["P"], m["K"]
     Qt, Rt, Nt = m["Qt"], m["Rt"], m["Nt"]
     # (3.3) with the cross term of (3.5): A'P + PA - (PB + N) R^-1 (B'P + N') + Q = 0, K = R^-1 (B'P + N')
-    res = A.T @ P + P @ A - (P @ B + Nt) @ np.linalg.solve(Rt, B.T @ P + Nt.T) + Qt
-    assert np.linalg.norm(res) <= 1e-8 * max(1.0, np.linalg.norm(Qt))
+    G = (P @ B + Nt) @ np.linalg.solve(Rt, B.T @ P + Nt.T)
+    res = A.T @ P + P @ A - G + Qt
+    # relative to the size of its terms (the backward error): the arb-command P has cond ~1e13, and its residual
+    # is ~1e-8 of the terms with numpy 2.4 / scipy 1.17 (1e-9 for the shipped design); a wrong P gives O(1)
+    terms = sum(np.linalg.norm(t) for t in (A.T @ P, P @ A, G, Qt))
+    assert np.linalg.norm(res) <= 1e-7 * terms
     np.testing.assert_allclose(K, np.linalg.solve(Rt, B.T @ P + Nt.T), rtol=1e-8, atol=1e-8 * np.abs(K).max())
     # the substitution of x' = Ax + Bu into (3.5), on the car part (the ISO filters add their own terms)
     A, B = m["A"], m["B"]
