@@ -31,7 +31,7 @@ Blocks and signals (everything below is the *scaled* problem that ``control.hinf
   force, the roll moment shared front / rear), are added to the ARB commands ahead of their actuators, so the
   synthesis designs the feedback around a car that already leans no more in a steady turn.  The controller
   adds the same U_y to its a_y measurement (``ay_feedforward_gain``); the feedback's effort weight sees only its
-  own part.
+  own part.  (In the design model the feed-forward reads the true a_y; the controller reads the measured one.)
 * noise: W_n (5.13) on every measured state; the measurement is divided by the noise level so every noise
   channel enters y with unit gain (D21 = [*, I], full row rank) and y is dimensionless.
 * performance: W_k (5.11, second-order ISO 2631 approximation) on the heave acceleration, first-order (3.31)
@@ -142,8 +142,8 @@ class HinfWeights:
     gamma_relax: float = 1.0
 
     def as_dict(self) -> dict:
-        """The weight set as plain data; the heave-road fields only when that input is on, ``gamma_relax`` only
-        when it is not 1 (so the designs made before they existed keep their hashes)."""
+        """The weight set as plain data; each opt-in field (heave road, roll road, a_y feed-forward,
+        ``gamma_relax``) only when it is on, so the designs made before it existed keep their hashes."""
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
