@@ -61,7 +61,8 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     damper effort size at 1000 N (the by-hand trials' choice there).  ``"feedforward"`` turns on the static a_y
     feed-forward on the ARB commands (``HinfWeights.ay_feedforward``) with the same scalars;
     ``"heave-road+feedforward"`` does both (``benchmarks/results/tune-hinf-ca-heave-road-ff.md``), and
-    ``"heave-road+roll-road+feedforward"`` adds the common-mode roll road (left +, right -) and its size.
+    ``"heave-road+roll-road+feedforward"`` adds the common-mode roll road (left +, right -) and its size;
+    ``"heave-road+feedforward+deflection-lf"`` adds the deflection weight's low-frequency factor (corner 1 Hz).
     """
     from . import hinf
 
@@ -74,6 +75,8 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
         w["ay_feedforward"] = True
     heave_road = "heave-road" in parts
     roll_road = "roll-road" in parts
+    if "deflection-lf" in parts:
+        w["deflection_corner_hz"] = 1.0
     lg = math.log10
     params = [
         TunedParameter("W_k heave size", ("heave_acc_scale",), -2.0, 0.5, lg(w["heave_acc_scale"])),
@@ -93,12 +96,16 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
         params.insert(9, TunedParameter("heave road size", ("heave_road_bound",), -1.5, 1.0, lg(1.5)))
     if roll_road:  # the same corner; the one-sided bumps' roll at the roll resonance
         params.insert(10, TunedParameter("roll road size", ("roll_road_bound",), -1.5, 1.0, lg(0.5)))
+    if "deflection-lf" in parts:  # (s + L w_c) / (s + w_c): a bump's slow travel weighed L times the ride band's
+        params.insert(6, TunedParameter("deflection low-frequency factor", ("deflection_low_frequency_factor",),
+                                        0.0, 1.3, lg(3.0)))
     return w, params
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
 LQR_MODELS = ("thesis", "arb-command")
-HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward")
+HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
+               "heave-road+feedforward+deflection-lf")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}

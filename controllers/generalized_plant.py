@@ -99,6 +99,9 @@ class HinfWeights:
     # suspension travel: static weight 1/deflection_scale on each deflection (keeps the car off its bump stops
     # when the ARBs hold the body level over a one-sided bump)
     deflection_scale: float = 0.015
+    # optional low-frequency emphasis: 1/deflection_scale * (s + L w_c) / (s + w_c), L = this factor (1: static)
+    deflection_low_frequency_factor: float = 1.0
+    deflection_corner_hz: float = 1.0
     # W_u (5.10)-type weights: bandwidths [Hz], sizes [N], low-frequency factor (0.01 in (5.10))
     damper_bandwidth_hz: float = 30.0
     damper_force_scale: float = 150.0
@@ -143,7 +146,8 @@ class HinfWeights:
 
     def as_dict(self) -> dict:
         """The weight set as plain data; each opt-in field (heave road, roll road, a_y feed-forward,
-        ``gamma_relax``) only when it is on, so the designs made before it existed keep their hashes."""
+        ``gamma_relax``, the deflection weight's low-frequency factor) only when it is on, so the designs made
+        before it existed keep their hashes."""
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
@@ -151,6 +155,8 @@ class HinfWeights:
             del d["roll_road_bound"]
         if self.gamma_relax == 1.0:
             del d["gamma_relax"]
+        if self.deflection_low_frequency_factor == 1.0:
+            del d["deflection_low_frequency_factor"], d["deflection_corner_hz"]
         if not self.ay_feedforward:
             del d["ay_feedforward"]
         return d
@@ -288,8 +294,14 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
     Dm = np.zeros((4, 14))
     Dm[:, [0, 2, 4]] = T
     Dm[:, 6:10] = -np.eye(4)
-    blocks.append(control.ss(np.zeros((0, 0)), np.zeros((0, 14)), np.zeros((4, 0)), Dm / w.deflection_scale,
-                             inputs=list(STATE_NAMES), outputs=DEFL_OUTPUTS, name="W_defl"))
+    if w.deflection_low_frequency_factor == 1.0:
+        blocks.append(control.ss(np.zeros((0, 0)), np.zeros((0, 14)), np.zeros((4, 0)), Dm / w.deflection_scale,
+                                 inputs=list(STATE_NAMES), outputs=DEFL_OUTPUTS, name="W_defl"))
+    else:  # (s + L w_c) / (s + w_c) on each deflection: L times heavier below w_c (a bump's slow travel)
+        wc, L = 2 * np.pi * w.deflection_corner_hz, w.deflection_low_frequency_factor
+        I4 = np.eye(4)
+        blocks.append(control.ss(-wc * I4, Dm / w.deflection_scale, (L - 1.0) * wc * I4, Dm / w.deflection_scale,
+                                 inputs=list(STATE_NAMES), outputs=DEFL_OUTPUTS, name="W_defl"))
     # control effort (5.10): the weighted signal is the command in units of the actuator size
     for i, u in enumerate(CONTROL_INPUTS):
         damper = i < 4

@@ -310,3 +310,22 @@ def test_roll_road_is_the_heave_road_with_the_right_wheels_reversed(params):
         expected = (w.roll_road_bound * wh / (s + wh)) / (w.road_bound * wr / (s + wr)) * (left - right)
         np.testing.assert_allclose(G[:, labels.index("w_road_roll")], expected, rtol=1e-6,
                                    atol=1e-7 * np.abs(expected).max())
+
+
+def test_deflection_low_frequency_factor_weighs_slow_travel_more(params, plant):
+    """``deflection_low_frequency_factor`` L: each deflection output is (s + L w_c) / (s + w_c) times the static
+    weight, so L times heavier at DC and the same well above w_c; at 1 (the default) the plant is the static one."""
+    from dataclasses import replace
+
+    assert "deflection_low_frequency_factor" not in hinf.WEIGHTS.as_dict()
+    w = replace(hinf.WEIGHTS, deflection_low_frequency_factor=4.0, deflection_corner_hz=1.0)
+    P = generalized_plant(params, w)
+    assert P.nstates == plant.nstates + 4
+    iz = [list(P.output_labels).index(f"z_defl_{c}") for c in ("fl", "fr", "rl", "rr")]
+    iw = [k for k, n in enumerate(P.input_labels) if n.startswith(("w_road_", "u_"))]
+    for f, factor in ((1e-3, 4.0), (200.0, 1.0)):
+        G, G0 = P(2j * np.pi * f)[np.ix_(iz, iw)], plant(2j * np.pi * f)[np.ix_(iz, iw)]
+        np.testing.assert_allclose(np.abs(G), factor * np.abs(G0), rtol=2e-3, atol=1e-9 * np.abs(G0).max())
+    s = 2j * np.pi * 1.0  # at the corner: |(j w_c + 4 w_c) / (j w_c + w_c)| = sqrt(17 / 2)
+    G, G0 = P(s)[np.ix_(iz, iw)], plant(s)[np.ix_(iz, iw)]
+    np.testing.assert_allclose(np.abs(G), np.sqrt(17 / 2) * np.abs(G0), rtol=1e-6, atol=1e-9 * np.abs(G0).max())

@@ -235,3 +235,8 @@ def test_the_feedforward_models_turn_on_the_a_y_feed_forward():
     assert [p.name for p in roll.parameters][9:11] == ["heave road size", "roll road size"]
     w_roll = hinf.weights_with(roll.spec([p.start for p in roll.parameters])["weights"])
     assert w_roll.roll_road_bound == pytest.approx(0.5) and w_roll.exogenous()[-1] == "w_road_roll"
+    lf = comfort.problem("hinf-ca", {}, ["two-bumps"], model="heave-road+feedforward+deflection-lf")
+    assert [p.name for p in lf.parameters][5:7] == ["deflection size", "deflection low-frequency factor"]
+    w_lf = hinf.weights_with(lf.spec([p.start for p in lf.parameters])["weights"])
+    assert w_lf.deflection_low_frequency_factor == pytest.approx(3.0) and w_lf.deflection_corner_hz == 1.0
+    assert w_lf.ay_feedforward and w_lf.heave_road_bound == pytest.approx(1.5)
