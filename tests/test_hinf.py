@@ -3,6 +3,7 @@ robust stability on a +-20 % mass / inertia grid and one short nonlinear run.  T
 from __future__ import annotations
 
 import itertools
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from controllers.generalized_plant import (
     EXOGENOUS,
     MEAS_OUTPUTS,
     MEASURED,
+    HinfWeights,
     dimensions,
     generalized_plant,
 )
@@ -24,6 +26,9 @@ from plant.scenarios import SCENARIO_DIR
 from plant.signals import COMMANDS, MEASUREMENTS
 
 PERF_OUTPUTS = hinf.WEIGHTS.perf_outputs()  # the shipped (tuned) weight set's performance outputs
+#: the shipped set with every opt-in structure off: the reference of the structure tests below
+PLAIN_WEIGHTS = replace(hinf.WEIGHTS, heave_road_bound=0.0, roll_road_bound=0.0, ay_feedforward=False,
+                        deflection_low_frequency_factor=1.0, gamma_relax=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -34,6 +39,11 @@ def params():
 @pytest.fixture(scope="module")
 def plant(params):
     return generalized_plant(params, hinf.WEIGHTS)
+
+
+@pytest.fixture(scope="module")
+def plain_plant(params):
+    return generalized_plant(params, PLAIN_WEIGHTS)
 
 
 @pytest.fixture(scope="module")
@@ -170,22 +180,20 @@ def test_qp_commands_are_semi_active_on_random_measurements(artifact, params):
 
 
 def _heave_road_weights(bound: float = 1.5):
-    from dataclasses import replace
-
-    return replace(hinf.WEIGHTS, heave_road_bound=bound)
+    return replace(PLAIN_WEIGHTS, heave_road_bound=bound)
 
 
 def test_heave_road_is_off_by_default_and_left_out_of_the_weight_record():
     # the shipped designs' hashes hold: the fields of an inactive heave road are not in as_dict()
-    assert hinf.WEIGHTS.heave_road_bound == 0.0
-    assert "heave_road_bound" not in hinf.WEIGHTS.as_dict()
-    assert hinf.WEIGHTS.exogenous() == EXOGENOUS
+    assert HinfWeights().heave_road_bound == 0.0
+    assert "heave_road_bound" not in HinfWeights().as_dict()
+    assert HinfWeights().exogenous() == EXOGENOUS
     w = _heave_road_weights()
     assert w.as_dict()["heave_road_bound"] == 1.5 and w.exogenous() == EXOGENOUS + ["w_road_heave"]
     assert type(w).from_dict(w.as_dict()) == w
 
 
-def test_heave_road_is_the_same_road_at_all_four_wheels(params, plant):
+def test_heave_road_is_the_same_road_at_all_four_wheels(params, plain_plant):
     """w_road_heave -> z equals the four per-corner roads together, through the heave road's own shaping filter:
     P_h(jw) = [b_h w_h / (jw + w_h)] / [W_d w_r / (jw + w_r)] * sum_c P_c(jw)."""
     w = _heave_road_weights()
@@ -202,7 +210,7 @@ def test_heave_road_is_the_same_road_at_all_four_wheels(params, plant):
         np.testing.assert_allclose(G[:, labels.index("w_road_heave")], expected, rtol=1e-6,
                                    atol=1e-7 * np.abs(expected).max())
     # and the plant without it is the plant of the weights without it
-    G0, G1 = plant(2j * np.pi * 1.3), P(2j * np.pi * 1.3)
+    G0, G1 = plain_plant(2j * np.pi * 1.3), P(2j * np.pi * 1.3)
     keep = [labels.index(n) for n in EXOGENOUS + CONTROL_INPUTS]
     np.testing.assert_allclose(G1[:, keep], G0, rtol=1e-9, atol=1e-9 * np.abs(G0).max())
 
@@ -238,34 +246,30 @@ def test_ay_feedforward_holds_the_design_model_level_in_a_steady_turn(params):
     assert abs(passive[list(car.state_labels).index("roll")]) > 1e-3  # the car does lean without it
 
 
-def test_ay_feedforward_changes_only_the_arb_commands_path(params, plant):
+def test_ay_feedforward_changes_only_the_arb_commands_path(params, plain_plant):
     """With ``ay_feedforward`` the plant's a_y input drives the ARBs by U_y (its steady roll output is gone); every
     other input-output pair and the weight record of the shipped set are unchanged."""
-    from dataclasses import replace
-
-    assert "ay_feedforward" not in hinf.WEIGHTS.as_dict()
-    w = replace(hinf.WEIGHTS, ay_feedforward=True)
+    assert "ay_feedforward" not in HinfWeights().as_dict()
+    w = replace(PLAIN_WEIGHTS, ay_feedforward=True)
     assert w.as_dict()["ay_feedforward"] is True
     P = generalized_plant(params, w)
-    assert P.nstates == plant.nstates and list(P.input_labels) == list(plant.input_labels)
-    iw = list(plant.input_labels).index("w_ay")
-    iroll = list(plant.output_labels).index("z_roll")
-    assert abs(plant.dcgain()[iroll, iw]) > 1e-2
+    assert P.nstates == plain_plant.nstates and list(P.input_labels) == list(plain_plant.input_labels)
+    iw = list(plain_plant.input_labels).index("w_ay")
+    iroll = list(plain_plant.output_labels).index("z_roll")
+    assert abs(plain_plant.dcgain()[iroll, iw]) > 1e-2
     assert abs(P.dcgain()[iroll, iw]) < 1e-9
     for f in (0.3, 1.5, 8.0):
-        G0, G1 = plant(2j * np.pi * f), P(2j * np.pi * f)
-        keep = [k for k in range(plant.ninputs) if k != iw]
+        G0, G1 = plain_plant(2j * np.pi * f), P(2j * np.pi * f)
+        keep = [k for k in range(plain_plant.ninputs) if k != iw]
         np.testing.assert_allclose(G1[:, keep], G0[:, keep], rtol=1e-9, atol=1e-9 * np.abs(G0).max())
 
 
 def test_ay_feedforward_design_adds_u_y_to_its_a_y_gain(params):
     """The designed controller carries the feed-forward as its static a_y -> ARB gain, and its linear closed loop
     still holds the car level in a steady turn."""
-    from dataclasses import replace
-
     from controllers.generalized_plant import ay_feedforward_gain
 
-    w = replace(hinf.WEIGHTS, ay_feedforward=True)
+    w = replace(PLAIN_WEIGHTS, ay_feedforward=True)
     art = hinf.design(params, weights=w)
     ia = MEASURED.index("a_y")
     P = generalized_plant(params, w)
@@ -277,27 +281,25 @@ def test_ay_feedforward_design_adds_u_y_to_its_a_y_gain(params):
     assert abs(roll) < 0.05 * 2.25 / 6.25 * np.pi / 180
 
 
-def test_gamma_relax_returns_the_central_controller_at_the_larger_gamma(plant):
+def test_gamma_relax_returns_the_central_controller_at_the_larger_gamma(plain_plant):
     """``hinfsyn(relax=r)``: the certified gamma is r times the near-optimal one and the closed loop meets it; the
     weight record leaves ``gamma_relax`` out at 1."""
     import control
 
     nm, nc = len(MEASURED), len(CONTROL_INPUTS)
-    _, g1, _ = hinf.hinfsyn(plant, nm, nc)
-    K2, g2, _ = hinf.hinfsyn(plant, nm, nc, relax=2.0)
+    _, g1, _ = hinf.hinfsyn(plain_plant, nm, nc)
+    K2, g2, _ = hinf.hinfsyn(plain_plant, nm, nc, relax=2.0)
     assert g2 == pytest.approx(2.0 * g1)
-    CL = plant.lft(K2)
+    CL = plain_plant.lft(K2)
     assert np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= g2
-    assert "gamma_relax" not in hinf.WEIGHTS.as_dict()
+    assert "gamma_relax" not in HinfWeights().as_dict()
 
 
 def test_roll_road_is_the_heave_road_with_the_right_wheels_reversed(params):
     """w_road_roll -> z equals the left wheels' roads minus the right wheels', through the heave road's filter; it is
     off (and out of the weight record) by default."""
-    from dataclasses import replace
-
-    assert "roll_road_bound" not in hinf.WEIGHTS.as_dict()
-    w = replace(hinf.WEIGHTS, heave_road_bound=1.5, roll_road_bound=0.3)
+    assert "roll_road_bound" not in HinfWeights().as_dict()
+    w = replace(PLAIN_WEIGHTS, heave_road_bound=1.5, roll_road_bound=0.3)
     assert w.exogenous()[-2:] == ["w_road_heave", "w_road_roll"] and w.as_dict()["roll_road_bound"] == 0.3
     P = generalized_plant(params, w)
     labels = list(P.input_labels)
@@ -312,20 +314,18 @@ def test_roll_road_is_the_heave_road_with_the_right_wheels_reversed(params):
                                    atol=1e-7 * np.abs(expected).max())
 
 
-def test_deflection_low_frequency_factor_weighs_slow_travel_more(params, plant):
+def test_deflection_low_frequency_factor_weighs_slow_travel_more(params, plain_plant):
     """``deflection_low_frequency_factor`` L: each deflection output is (s + L w_c) / (s + w_c) times the static
     weight, so L times heavier at DC and the same well above w_c; at 1 (the default) the plant is the static one."""
-    from dataclasses import replace
-
-    assert "deflection_low_frequency_factor" not in hinf.WEIGHTS.as_dict()
-    w = replace(hinf.WEIGHTS, deflection_low_frequency_factor=4.0, deflection_corner_hz=1.0)
+    assert "deflection_low_frequency_factor" not in HinfWeights().as_dict()
+    w = replace(PLAIN_WEIGHTS, deflection_low_frequency_factor=4.0, deflection_corner_hz=1.0)
     P = generalized_plant(params, w)
-    assert P.nstates == plant.nstates + 4
+    assert P.nstates == plain_plant.nstates + 4
     iz = [list(P.output_labels).index(f"z_defl_{c}") for c in ("fl", "fr", "rl", "rr")]
     iw = [k for k, n in enumerate(P.input_labels) if n.startswith(("w_road_", "u_"))]
     for f, factor in ((1e-3, 4.0), (200.0, 1.0)):
-        G, G0 = P(2j * np.pi * f)[np.ix_(iz, iw)], plant(2j * np.pi * f)[np.ix_(iz, iw)]
+        G, G0 = P(2j * np.pi * f)[np.ix_(iz, iw)], plain_plant(2j * np.pi * f)[np.ix_(iz, iw)]
         np.testing.assert_allclose(np.abs(G), factor * np.abs(G0), rtol=2e-3, atol=1e-9 * np.abs(G0).max())
     s = 2j * np.pi * 1.0  # at the corner: |(j w_c + 4 w_c) / (j w_c + w_c)| = sqrt(17 / 2)
-    G, G0 = P(s)[np.ix_(iz, iw)], plant(s)[np.ix_(iz, iw)]
+    G, G0 = P(s)[np.ix_(iz, iw)], plain_plant(s)[np.ix_(iz, iw)]
     np.testing.assert_allclose(np.abs(G), np.sqrt(17 / 2) * np.abs(G0), rtol=1e-6, atol=1e-9 * np.abs(G0).max())
