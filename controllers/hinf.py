@@ -43,7 +43,9 @@ ISO comfort (issue 11)
     so the feedback is designed around a car that no longer leans in a steady turn.  With the heave road it keeps
     the heave-road gains and buys part of the roll back, not enough to ship; ``roll_road_bound`` > 0 (a common-mode
     roll road, left + / right -) makes the ARBs hold the body level over one-sided bumps, into the bump stops
-    (benchmarks/results/tune-hinf-ca-heave-road-ff.md).
+    (benchmarks/results/tune-hinf-ca-heave-road-ff.md).  ``deflection_low_frequency_factor`` L > 1 shapes the
+    deflection weight (s + L w_c) / (s + w_c): tuned with the heave road and the feed-forward it reached the lowest
+    objective (5.80) and lost the most manoeuvre roll (same file).
     ``HinfWeights.gamma_relax`` > 1 returns the central controller at that multiple of the optimal gamma (towards
     the H2 design of the same plant); on the shipped set, 1.5-10 x moved the tuner's score 8.42 -> 8.46-8.47 and
     no end of a metric's range by more than 0.02 (benchmarks/weight_trials.py), so the design is held by the
