@@ -29,9 +29,10 @@ from controllers.generalized_plant import HinfWeights  # noqa: E402
 METRICS = {"W_k vert": "vertical_acc_wk_m_s2", "W_e roll": "roll_acc_we_rad_s2", "W_e pitch": "pitch_acc_we_rad_s2"}
 
 
-def weights_with(base: dict, overrides: dict) -> dict:
+def weights_with(base: dict, overrides: dict, optional: frozenset = frozenset()) -> dict:
     """A copy of ``base`` (JSON form) with each override written at its dotted key path (an integer step
-    indexes a list); a path that does not exist in ``base`` is an error."""
+    indexes a list); a path that does not exist in ``base`` is an error, except a top-level key in ``optional``
+    (an opt-in H-inf field that ``as_dict()`` leaves out while it is off)."""
     out = json.loads(json.dumps(base))
     for key, value in overrides.items():
         *head, last = key.split(".")
@@ -40,10 +41,10 @@ def weights_with(base: dict, overrides: dict) -> dict:
             node = node[int(step)] if isinstance(node, list) else node[step]
         if isinstance(node, list):
             node[int(last)] = value
-        elif last in node or (node is out and last in HinfWeights.__dataclass_fields__):
-            node[last] = value  # or an H-inf field left out of as_dict() while off
+        elif last in node or (node is out and last in optional):
+            node[last] = value
         else:
-            raise KeyError(f"weight override {key!r}: no such weight")
+            raise KeyError(f"no weight {key!r}")
     return out
 
 
@@ -55,16 +56,19 @@ def main() -> None:
                                    "(default: the shipped controllers/tuned/<controller>.json)")
     ap.add_argument("--processes", type=int, default=2)
     args = ap.parse_args()
+    base = Path(args.base or ROOT / "controllers" / "tuned" / f"{args.controller}.json")
+    shipped = json.loads(base.read_text())["best"]["weights"]
+    optional = frozenset(HinfWeights.__dataclass_fields__) if args.controller == "hinf-ca" else frozenset()
+    trial_weights = []
+    for overrides in args.trials:  # every override checked before any simulation
+        try:
+            trial_weights.append(weights_with(shipped, overrides, optional))
+        except (KeyError, IndexError, ValueError, TypeError) as exc:
+            raise SystemExit(f"weight_trials: {json.dumps(overrides)}: {exc}") from None
     scenarios = list(evaluation.TRAINING_SCENARIOS)
     ref = evaluation.reference(scenarios, processes=args.processes)
     problem = comfort.problem(args.controller, ref, scenarios)
-    base = Path(args.base or ROOT / "controllers" / "tuned" / f"{args.controller}.json")
-    shipped = json.loads(base.read_text())["best"]["weights"]
-    specs = []
-    for overrides in args.trials:
-        spec = problem.spec([p.start for p in problem.parameters])
-        spec["weights"] = weights_with(shipped, overrides)
-        specs.append(spec)
+    specs = [{**problem.spec([p.start for p in problem.parameters]), "weights": w} for w in trial_weights]
     t0 = time.perf_counter()
     results = evaluation.evaluate_batch(specs, args.processes)
     print(f"| overrides on the {args.controller} weights of `{base.name}` | score | wins | worst | worst pitch | "

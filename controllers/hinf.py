@@ -267,12 +267,17 @@ def hinfsyn(P: control.StateSpace, nmeas: int, ncon: int, gamma0: float = 1e3,
         except (SlycotError, ValueError, ArithmeticError):
             continue
         K = control.StateSpace(*out[1:5])
-        CL = P.lft(K)
-        if np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= gamma:
+        if _meets(P, K, gamma):
             return _relaxed(P, nmeas, ncon, (K, float(gamma), np.asarray(out[9])), relax)
     if np.isfinite(n1):
         return _relaxed(P, nmeas, ncon, (K1, n1 * (1 + 1e-9), np.asarray(out1[9])), relax)
     raise RuntimeError(f"hinf-ca: no certified controller up to gamma = {gamma:.3g}")
+
+
+def _meets(P: control.StateSpace, K: control.StateSpace, gamma: float) -> bool:
+    """The certificate: F_l(P, K) is stable and its H-inf norm (``control.norm``) is at most gamma."""
+    CL = P.lft(K)
+    return bool(np.max(CL.poles().real) < 0 and control.norm(CL, p="inf") <= gamma)
 
 
 def _relaxed(P: control.StateSpace, nmeas: int, ncon: int, best: tuple, relax: float) -> tuple:
@@ -284,8 +289,7 @@ def _relaxed(P: control.StateSpace, nmeas: int, ncon: int, best: tuple, relax: f
     gamma = relax * best[1]
     out = sb10ad(P.nstates, P.ninputs, P.noutputs, ncon, nmeas, gamma, P.A, P.B, P.C, P.D, job=4)
     K = control.StateSpace(*out[1:5])
-    CL = P.lft(K)
-    if np.max(CL.poles().real) >= 0 or control.norm(CL, p="inf") > gamma:
+    if not _meets(P, K, gamma):
         raise RuntimeError(f"hinf-ca: the central controller at gamma = {gamma:.4g} ({relax:g} x the optimum) "
                            "fails its closed-loop check")
     return K, float(gamma), np.asarray(out[9])

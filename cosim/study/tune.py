@@ -117,8 +117,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     p.add_argument("--design-model", default=None, choices=sorted({m for ms in DESIGN_MODELS.values() for m in ms}),
                    help="the design model searched (default thesis); lqr-ca: arb-command adds the ARB command-rate "
-                        "weight; hinf-ca: heave-road adds a common-mode heave road and its size, feedforward the "
-                        "static a_y feed-forward on the ARB commands, heave-road+feedforward both")
+                        "weight; hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road adds a "
+                        "common-mode heave road and its size, roll-road a roll road and its size, feedforward the "
+                        "static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
+                        "low-frequency factor")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
