@@ -56,6 +56,7 @@ from plant.signals import CORNERS, STATE_NAMES, per_corner
 
 from . import weights as W
 
+RIGHT_CORNERS: tuple[str, ...] = ("fr", "rr")  # the roll road's sign is - here (left +)
 ACTUATOR_FORCES: list[str] = list(INPUT_NAMES)  # F_damp_fl..rr, F_arb_front, F_arb_rear
 CONTROL_INPUTS: list[str] = per_corner("u_damp") + ["u_arb_front", "u_arb_rear"]
 ROAD_INPUTS: list[str] = per_corner("w_road")
@@ -266,7 +267,7 @@ def generalized_plant(p: VehicleParams, w: HinfWeights = HinfWeights()) -> contr
         for c in CORNERS:
             for q in ("z", "v"):
                 terms = [f"road_{q}_{c}_own"] + [
-                    ("-" if name == "roll" and c.endswith("r") else "") + f"road_{q}_{name}" for name, _ in common]
+                    ("-" if name == "roll" and c in RIGHT_CORNERS else "") + f"road_{q}_{name}" for name, _ in common]
                 blocks.append(control.summing_junction(terms, f"road_{q}_{c}", name=f"road_{q}_{c}_sum"))
     blocks.append(_gain_block([w.a_x_bound, w.a_y_bound], ACC_INPUTS, ["a_x", "a_y"], "acc_bound"))
     # measurements y = m / noise + n  (5.13)
