@@ -111,15 +111,19 @@ DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 
 
-def problem(controller: str, reference: dict, scenarios, car: dict | None = None, **options):
+def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
+            loss_weight: float | None = None, **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
-    ``options`` go to the controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
+    ``loss_weight`` is the objective's score per vertical/roll pair above the best baseline (default
+    :data:`controllers.tuning.LOSS_WEIGHT`); ``options`` go to the controller's problem parts (``model=``, one of
+    :data:`DESIGN_MODELS`).
     """
-    from .tuning import TuningProblem
+    from .tuning import LOSS_WEIGHT, TuningProblem
 
     base, params = PROBLEMS[controller](**options)
-    return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}))
+    return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}),
+                         LOSS_WEIGHT if loss_weight is None else float(loss_weight))
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts"]

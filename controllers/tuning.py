@@ -55,6 +55,8 @@ EXCITED = 1e-3            # a pair counts where the passive car's value reaches 
 TARGET_WORST = 1.15       # W_k vertical and W_e roll never above this ratio to the best baseline
 TARGET_PITCH = 1.20       # W_e pitch never above this ratio
 HARD = 100.0              # size of one hard penalty
+#: score added per vertical/roll pair above the best baseline: the objective every shipped record was tuned with
+LOSS_WEIGHT = 0.02
 #: where the chosen weight set and tuning record of each controller live (``benchmarks/tune_comfort.py --write``)
 TUNED_DIR = Path(__file__).resolve().parent / "tuned"
 
@@ -79,6 +81,8 @@ def artifact_record(record: dict) -> dict:
     keep = ("controller", "budget", "evaluations", "generations", "popsize", "seed", "sigma0", "optimiser",
             "wall_time_s", "parameters", "scenarios", "car")
     out = {k: record.get(k) for k in keep}
+    if "loss_weight" in record:  # records before the option was added were all scored with LOSS_WEIGHT
+        out["loss_weight"] = record["loss_weight"]
     out["objective_history"] = [{"generation": h["generation"], "best": h["best_score"],
                                  "best_so_far": h["best_so_far"], "median": float(np.median(h["scores"])),
                                  "elapsed_s": h["elapsed_s"]} for h in record.get("history", [])]
@@ -152,14 +156,28 @@ def pair_ratios(runs: dict, reference: dict, scenarios: Sequence[str]) -> list[d
     return out
 
 
-def objective(result: dict, reference: dict, scenarios: Sequence[str]) -> tuple[float, dict]:
+def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
+              loss_weight: float = LOSS_WEIGHT) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
     mean r over all pairs (vertical, roll, pitch) + 2 mean(max(0, r - 1)) over the vertical and roll pairs
     + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - 1.2) (pitch) + 5 sum max(0, value/passive - 1)
-    (vertical, roll: never worse than passive) + 0.02 per vertical/roll pair above 1 + 5 sum max(0, roll
-    RMS / passive - 1) (the thesis's roll objective).  Hard part: see the module docstring.
+    (vertical, roll: never worse than passive) + ``loss_weight`` per vertical/roll pair above 1 + 5 sum
+    max(0, roll RMS / passive - 1) (the thesis's roll objective).  Hard part: see the module docstring.
+
+    Parameters
+    ----------
+    result
+        One evaluated candidate (:func:`controllers.evaluation.evaluate_batch`).
+    reference
+        ``{controller: {scenario: metrics}}`` of passive and the four baselines.
+    scenarios
+        The scenarios scored.
+    loss_weight
+        Score per vertical/roll pair above the best baseline (the T1 count).  The default, 0.02, makes the
+        count a tie-breaker; 0.25 makes one more win worth a 0.05 rise of the worst ratio's hinge, so a search
+        does not trade wins away for a lower mean (:func:`rescore` gives a record's score under another weight).
     """
     design = result.get("design", {})
     runs = result.get("runs", {})
@@ -200,7 +218,7 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str]) -> tuple[
         "worst": 5.0 * max(0.0, float(r_vr.max()) - TARGET_WORST),
         "pitch_worst": 5.0 * max(0.0, float(r_p.max()) - TARGET_PITCH),
         "above_passive": 5.0 * float(np.maximum(0.0, to_passive - 1.0).sum()),
-        "count_above_1": 0.02 * int(np.count_nonzero(r_vr > 1.0)),
+        "count_above_1": loss_weight * int(np.count_nonzero(r_vr > 1.0)),
         "roll_rms_above_passive": 5.0 * float(np.maximum(0.0, roll_rms - 1.0).sum()),
     }
     score = float(sum(terms.values()) + sum(hard.values()))
@@ -209,6 +227,19 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str]) -> tuple[
                  "worst_ratio": float(r_vr.max()), "worst_pitch_ratio": float(r_p.max()),
                  "ratios": {f"{p['scenario']}|{p['metric']}": p["ratio"] for p in pairs}}
     return score, breakdown
+
+
+def rescore(score: float, breakdown: dict, loss_weight: float) -> float:
+    """``score`` of a scored candidate recomputed under another ``loss_weight`` (from its ``breakdown``).
+
+    Only the count term depends on the weight, and the breakdown keeps every ratio it counts, so a stored record
+    is re-scored without simulating it again.  A candidate with a hard failure keeps its score.
+    """
+    if "ratios" not in breakdown:
+        return float(score)
+    losses = sum(1 for key, r in breakdown["ratios"].items()
+                 if not key.endswith("|" + PITCH) and r > 1.0)
+    return float(score - breakdown["terms"]["count_above_1"] + loss_weight * losses)
 
 
 # ---------------------------------------------------------------------------------------------------------
@@ -228,6 +259,7 @@ class TuningProblem:
     scenarios: list[str]
     reference: dict = field(repr=False)
     car: dict = field(default_factory=dict)
+    loss_weight: float = LOSS_WEIGHT  # the objective's score per vertical/roll pair above the best baseline
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -239,6 +271,8 @@ class TuningProblem:
         payload = {"controller": self.controller, "base": _jsonable(self.base_weights),
                    "parameters": [asdict(p) for p in self.parameters], "scenarios": self.scenarios,
                    "car": self.car}
+        if self.loss_weight != LOSS_WEIGHT:  # only when set: the fingerprints of the shipped searches hold
+            payload["loss_weight"] = self.loss_weight
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -330,7 +364,8 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
     return {"controller": problem.controller, "fingerprint": problem.fingerprint(), "budget": budget,
             "evaluations": 0, "generations": 0, **fields,
             "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
-            "car": problem.car, "base_weights": _jsonable(problem.base_weights), "best": None,
+            "car": problem.car, "loss_weight": problem.loss_weight,
+            "base_weights": _jsonable(problem.base_weights), "best": None,
             "history": [], "candidates": [], "wall_time_s": 0.0}
 
 
@@ -343,7 +378,8 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     """
     gen = record["generations"] + 1
     results = evaluate([problem.spec(x) for x in X])
-    scored = [objective(r, problem.reference, problem.scenarios) for r in results]
+    scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight)
+              for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),
@@ -455,6 +491,6 @@ def plot_convergence(record: dict, path: str | Path, title: str | None = None) -
     return path
 
 
-__all__ = ["TunedParameter", "TuningProblem", "apply", "pair_ratios", "objective", "tune", "summary",
+__all__ = ["TunedParameter", "TuningProblem", "apply", "pair_ratios", "objective", "rescore", "tune", "summary",
            "plot_convergence", "load_tuned", "record_digest", "artifact_record", "TUNED_DIR", "ISO_KEYS",
            "BASELINES"]

@@ -136,6 +136,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--design-model", "heave-road"], "lqr-ca has the design models thesis, arb-command"),
     (["--controller", "lqr-ca", "--design-model", "actuator"], "--design-model"),
     (["--controller", "lqr-ca", "--method", "nelder-mead"], "--method"),
+    (["--controller", "lqr-ca", "--loss-weight", "-1"], "--loss-weight: -1.0 is outside 0..10"),
+    (["--controller", "lqr-ca", "--loss-weight", "nan"], "--loss-weight: nan is outside"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"

@@ -65,6 +65,42 @@ def test_objective_counts_excited_pairs_against_the_best_baseline():
     assert score < HARD
 
 
+def test_the_loss_weight_prices_each_vertical_or_roll_pair_above_the_best_baseline():
+    """Two of the three vertical/roll pairs lose (road roll 1.2, turn roll 1.5); the pitch pair's loss is not
+    counted.  ``rescore`` recomputes a stored score under another weight without simulating again."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.6], 0.5),
+                                                         "turn": _metrics([0.0, 0.3, 0.0], 0.5)}}
+    low, b_low = tuning.objective(result, REFERENCE, SCEN)
+    high, b_high = tuning.objective(result, REFERENCE, SCEN, loss_weight=0.25)
+    assert b_low["wins"] == 1 and b_low["ratios"]["road|" + KEYS[2]] > 1.0
+    assert b_low["terms"]["count_above_1"] == pytest.approx(2 * tuning.LOSS_WEIGHT)
+    assert high - low == pytest.approx(2 * (0.25 - tuning.LOSS_WEIGHT))
+    assert tuning.rescore(low, b_low, 0.25) == pytest.approx(high)
+    assert tuning.rescore(high, b_high, tuning.LOSS_WEIGHT) == pytest.approx(low)
+
+
+def test_the_loss_weight_joins_the_fingerprint_only_when_it_is_not_the_default():
+    prob = _problem()
+    assert prob.loss_weight == tuning.LOSS_WEIGHT
+    other = _problem()
+    other.loss_weight = 0.25
+    assert other.fingerprint() != prob.fingerprint()
+    other.loss_weight = tuning.LOSS_WEIGHT
+    assert other.fingerprint() == prob.fingerprint()
+
+
+def test_the_search_scores_with_the_problem_s_loss_weight(tmp_path):
+    prob = _problem()
+    prob.loss_weight = 0.25
+    record = tuning.tune(prob, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
+    assert record["loss_weight"] == 0.25
+    scored = [c["breakdown"] for c in record["candidates"] if "ratios" in c["breakdown"]]
+    assert scored  # the fake closed loop is stable at the start: at least one candidate has soft terms
+    for b in scored:
+        losses = sum(1 for k, r in b["ratios"].items() if not k.endswith(KEYS[2]) and r > 1.0)
+        assert b["terms"]["count_above_1"] == pytest.approx(0.25 * losses)
+
+
 @pytest.mark.parametrize("change, key", [
     (lambda r: r["design"].update(grid_stable=False, grid_worst_pole=0.3), "grid_unstable"),
     (lambda r: r["runs"]["road"]["extra"].update(command_violations=3), "commands:road"),

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import shutil
 import sys
 from contextlib import ExitStack
@@ -35,7 +36,7 @@ from cosim.master.errors import ConfigurationError
 from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
-           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "METHODS"]
+           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "METHODS"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -43,6 +44,7 @@ FIGURE_NAME = "convergence.png"
 #: limits of the search size (a typo must not start a week-long run)
 MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
+MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
 METHODS = ("cma", "compass")
 
@@ -121,6 +123,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "common-mode heave road and its size, roll-road a roll road and its size, feedforward the "
                         "static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
                         "low-frequency factor")
+    p.add_argument("--loss-weight", type=float, default=None, metavar="W",
+                   help="objective score per W_k vertical / W_e roll pair above the best baseline (default 0.02, "
+                        "the weight of the shipped searches; 0.25 keeps a search from trading wins for a lower "
+                        "mean, controllers.tuning.objective)")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
@@ -137,7 +143,7 @@ def run_tune(args: argparse.Namespace) -> int:
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
-                    method=args.method)
+                    method=args.method, loss_weight=args.loss_weight)
     return 0
 
 
@@ -186,7 +192,7 @@ def _progress(total: int, initial: int):
 def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str] | None = None,
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
-                    design_model: str | None = None, method: str = "cma",
+                    design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
                     log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
@@ -216,6 +222,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     method
         ``"cma"`` (:func:`controllers.tuning.tune`) or ``"compass"`` (:func:`controllers.compass.compass_search`,
         from the start point).
+    loss_weight
+        The objective's score per vertical/roll pair above the best baseline (default
+        :data:`controllers.tuning.LOSS_WEIGHT`, 0.02); part of the problem's fingerprint when set.
     log
         Receives one line per generation (default: stderr).
 
@@ -253,6 +262,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         raise ConfigurationError(f"--sigma0: {sigma0} is outside (0, 1] (a fraction of each parameter's range)")
     if workers is not None and workers < 1:
         raise ConfigurationError(f"--workers: {workers} is below 1")
+    if loss_weight is not None and not (math.isfinite(loss_weight) and 0.0 <= loss_weight <= MAX_LOSS_WEIGHT):
+        raise ConfigurationError(f"--loss-weight: {loss_weight} is outside 0..{MAX_LOSS_WEIGHT:g}")
     entries = training_scenarios(scenarios)
     names = [e if isinstance(e, str) else e["name"] for e in entries]
     out = Path(out)
@@ -268,7 +279,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     options = {"model": design_model} if design_model is not None else {}
-    problem = comfort.problem(controller, {}, entries, **options)  # the reference joins below (not fingerprinted)
+    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, **options)  # the reference joins below (not fingerprinted)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
