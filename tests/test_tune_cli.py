@@ -68,10 +68,11 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
 
 def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path):
     """--method compass: one poll (the start point and its neighbours) on the cluster, the record and the
-    artifact of the best point written as for CMA-ES."""
+    artifact of the best point written as for CMA-ES; --loss-weight prices each losing pair in every score."""
     out = tmp_path / "compass"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
-                 "controllers/tuned/lqr-ca.json", "--sigma0", "0.05", "--budget", "1", "--workers", "2")
+                 "controllers/tuned/lqr-ca.json", "--sigma0", "0.05", "--budget", "1", "--workers", "2",
+                 "--loss-weight", "0.25")
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
@@ -90,6 +91,11 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     assert (out / FIGURE_NAME).stat().st_size > 1000
     art = load_artifact(out / "lqr-ca-tuned.npz")
     assert art.info["tuning"]["chosen"]["weights"] == record["best"]["weights"]
+    assert record["loss_weight"] == 0.25 and art.info["tuning"]["loss_weight"] == 0.25
+    scored = [c["breakdown"] for c in candidates if "ratios" in c["breakdown"]]
+    assert scored
+    for b in scored:  # two-bumps: W_k vertical and W_e roll are the counted pairs
+        assert b["terms"]["count_above_1"] == pytest.approx(0.25 * (b["pairs"] - b["wins"]))
 
 
 def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_path):
