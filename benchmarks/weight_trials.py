@@ -23,7 +23,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from controllers import comfort, evaluation, tuning  # noqa: E402
+from controllers import comfort, evaluation, lqr, tuning  # noqa: E402
 from controllers.generalized_plant import HinfWeights  # noqa: E402
 
 METRICS = {"W_k vert": "vertical_acc_wk_m_s2", "W_e roll": "roll_acc_we_rad_s2", "W_e pitch": "pitch_acc_we_rad_s2"}
@@ -32,7 +32,7 @@ METRICS = {"W_k vert": "vertical_acc_wk_m_s2", "W_e roll": "roll_acc_we_rad_s2",
 def weights_with(base: dict, overrides: dict, optional: frozenset = frozenset()) -> dict:
     """A copy of ``base`` (JSON form) with each override written at its dotted key path (an integer step
     indexes a list); a path that does not exist in ``base`` is an error, except a top-level key in ``optional``
-    (an opt-in H-inf field that ``as_dict()`` leaves out while it is off)."""
+    (an opt-in field: an H-inf one that ``as_dict()`` leaves out while it is off, or ``lqr.OPTIONAL_WEIGHTS``)."""
     out = json.loads(json.dumps(base))
     for key, value in overrides.items():
         *head, last = key.split(".")
@@ -58,7 +58,7 @@ def main() -> None:
     args = ap.parse_args()
     base = Path(args.base or ROOT / "controllers" / "tuned" / f"{args.controller}.json")
     shipped = json.loads(base.read_text())["best"]["weights"]
-    optional = frozenset(HinfWeights.__dataclass_fields__) if args.controller == "hinf-ca" else frozenset()
+    optional = frozenset(HinfWeights.__dataclass_fields__ if args.controller == "hinf-ca" else lqr.OPTIONAL_WEIGHTS)
     trial_weights = []
     for overrides in args.trials:  # every override checked before any simulation
         try:

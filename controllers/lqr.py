@@ -152,6 +152,9 @@ THESIS_WEIGHTS: dict = {
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
+#: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS, so the shipped designs keep their hashes)
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m",)
+
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
 
