@@ -17,6 +17,11 @@ is a little off its design, and more so where its dampers run with the baseline'
 such model: their half of a crossing is exact.
 
 ``--record`` adds the LQR + CA design of a tuning record's chosen weights (e.g. a search not shipped).
+
+A second table splits the damper forces of LQR + CA and the baseline on each ISO road: each axle's left-right mean
+(heave and pitch) and half difference (roll and warp), the two axles' parts added, RMS over the run.  Given for the
+LQR's damper request g u_d (the deviation from c^0 zdef' it asks for) and for the deviation each law delivers,
+(c - c^0) zdef'.
 """
 from __future__ import annotations
 
@@ -54,6 +59,47 @@ class CrossedLaw:
         dampers = np.asarray(self.damper_law.step(measurements), float)
         arbs = np.asarray(self.arb_law.step(measurements), float)
         return list(dampers[:4]) + list(arbs[4:6])
+
+
+#: each axle's left-right mean and half difference of [fl, fr, rl, rr], summed over the two axles
+AXLE_PARTS = 0.5 * np.array([[1.0, 1.0, 1.0, 1.0], [1.0, -1.0, 1.0, -1.0]])
+
+
+class ForceSplit:
+    """A law, recording the mean and half-difference parts of its damper request (LQR + CA) and of the force
+    deviation it delivers."""
+
+    def __init__(self, law, c_nominal: float) -> None:
+        self.law, self.c_nominal = law, c_nominal
+        self.requested: list[np.ndarray] = []
+        self.delivered: list[np.ndarray] = []
+
+    def reset(self) -> None:
+        self.law.reset()
+        self.requested, self.delivered = [], []
+
+    def step(self, measurements):
+        meas = np.asarray(measurements, dtype=float)
+        v = meas[14:18]
+        law = self.law
+        if hasattr(law, "_K"):  # the LQR's request before its allocation, as LqrCaController.step forms it
+            x = law._x.copy()
+            x[:14] = meas[:14]
+            wm = meas[18:20]
+            u = law._U @ wm - law._K @ (x - law._X @ wm)
+            self.requested.append(AXLE_PARTS @ (law._boost * u[:4]))
+        cmd = law.step(measurements)
+        self.delivered.append(AXLE_PARTS @ ((np.asarray(cmd[:4]) - self.c_nominal) * v))
+        return cmd
+
+
+def _split(task: tuple) -> tuple:
+    name, weights, scenario = task
+    p = load_params()
+    law = ForceSplit(_law(name, weights, p), p.c_nominal)
+    ev.run_metrics(law, ev.scenario_of(scenario), p, controller=name)
+    rms = lambda rows: np.sqrt(np.mean(np.square(rows), axis=0)).tolist() if rows else None  # noqa: E731
+    return name, scenario, rms(law.requested), rms(law.delivered)
 
 
 def _law(name: str, weights: dict | None, params):
@@ -95,6 +141,8 @@ def main() -> None:
     ref = ev.reference(scenarios)
     with ProcessPoolExecutor(max_workers=max(1, args.processes), initializer=ev._single_thread_blas) as pool:
         results = {(label, s): iso for label, s, iso in pool.map(_run, tasks)}
+        roads = [s for s in scenarios if s.startswith("iso8608")]
+        splits = list(pool.map(_split, [(n, None, s) for n in ("lqr-ca", args.baseline) for s in roads]))
     short = {"vertical_acc_wk_m_s2": "W_k", "roll_acc_we_rad_s2": "W_e roll", "pitch_acc_we_rad_s2": "W_e pitch"}
     print(f"Ratios to the best of the four baselines per (scenario, metric); {', '.join(short.values())} in each "
           f"cell.\n")
@@ -105,6 +153,17 @@ def main() -> None:
         for s in scenarios:
             cells.append(" / ".join(f"{results[(label, s)][k] / ev.best_baseline(ref, s, k)[1]:.3f}" for k in short))
         print(f"| {label} | " + " | ".join(cells) + " |")
+    print("\nDamper forces split per axle into the left-right mean (heave, pitch) and half difference (roll, warp), "
+          "the two axles added, RMS [N], mean / half difference:\n")
+    print("| law | force | " + " | ".join(roads) + " |")
+    print("|---|---|" + "---|" * len(roads))
+    by = {(n, s): (req, dev) for n, s, req, dev in splits}
+    for name in ("lqr-ca", args.baseline):
+        for what, i in (("request g u_d", 0), ("delivered (c - c^0) zdef'", 1)):
+            if by[(name, roads[0])][i] is None:
+                continue
+            print(f"| {name} | {what} | " + " | ".join("{:.0f} / {:.0f}".format(*by[(name, s)][i]) for s in roads)
+                  + " |")
 
 
 if __name__ == "__main__":
