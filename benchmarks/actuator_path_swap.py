@@ -20,8 +20,8 @@ such model: their half of a crossing is exact.
 
 A second table splits the damper forces of LQR + CA and the baseline on each ISO road: each axle's left-right mean
 (heave and pitch) and half difference (roll and warp), the two axles' parts added, RMS over the run.  Given for the
-LQR's damper request g u_d (the deviation from c^0 zdef' it asks for) and for the deviation each law delivers,
-(c - c^0) zdef'.
+LQR's damper request (the deviation from c^0 zdef' its allocation is handed: g u_d, and the dampers' share of the
+ARB force not yet delivered, controllers.lqr) and for the deviation each law delivers, (c - c^0) zdef'.
 """
 from __future__ import annotations
 
@@ -71,12 +71,13 @@ class ForceSplit:
 
     def __init__(self, law, c_nominal: float) -> None:
         self.law, self.c_nominal = law, c_nominal
+        self.gain: list[np.ndarray] = []
         self.requested: list[np.ndarray] = []
         self.delivered: list[np.ndarray] = []
 
     def reset(self) -> None:
         self.law.reset()
-        self.requested, self.delivered = [], []
+        self.gain, self.requested, self.delivered = [], [], []
 
     def step(self, measurements):
         meas = np.asarray(measurements, dtype=float)
@@ -87,7 +88,11 @@ class ForceSplit:
             x[:14] = meas[:14]
             wm = meas[18:20]
             u = law._U @ wm - law._K @ (x - law._X @ wm)
-            self.requested.append(AXLE_PARTS @ (law._boost * u[:4]))
+            ud = law._boost * u[:4]
+            self.gain.append(AXLE_PARTS @ ud)
+            if law._allocation == "qp":  # plus the dampers' share of the ARB force not yet delivered
+                ud = ud - law._arb_correction @ (law._f_hat - u[4:6])
+            self.requested.append(AXLE_PARTS @ ud)
         cmd = law.step(measurements)
         self.delivered.append(AXLE_PARTS @ ((np.asarray(cmd[:4]) - self.c_nominal) * v))
         return cmd
@@ -99,7 +104,7 @@ def _split(task: tuple) -> tuple:
     law = ForceSplit(_law(name, weights, p), p.c_nominal)
     ev.run_metrics(law, ev.scenario_of(scenario), p, controller=name)
     rms = lambda rows: np.sqrt(np.mean(np.square(rows), axis=0)).tolist() if rows else None  # noqa: E731
-    return name, scenario, rms(law.requested), rms(law.delivered)
+    return name, scenario, (rms(law.gain), rms(law.requested), rms(law.delivered))
 
 
 def _law(name: str, weights: dict | None, params):
@@ -157,9 +162,10 @@ def main() -> None:
           "the two axles added, RMS [N], mean / half difference:\n")
     print("| law | force | " + " | ".join(roads) + " |")
     print("|---|---|" + "---|" * len(roads))
-    by = {(n, s): (req, dev) for n, s, req, dev in splits}
+    by = {(n, s): parts for n, s, parts in splits}
     for name in ("lqr-ca", args.baseline):
-        for what, i in (("request g u_d", 0), ("delivered (c - c^0) zdef'", 1)):
+        for what, i in (("request: the gain's part g u_d", 0), ("request: with the ARB-lag share", 1),
+                        ("delivered (c - c^0) zdef'", 2)):
             if by[(name, roads[0])][i] is None:
                 continue
             print(f"| {name} | {what} | " + " | ".join("{:.0f} / {:.0f}".format(*by[(name, s)][i]) for s in roads)
