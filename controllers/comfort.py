@@ -22,13 +22,15 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
 
     ``model="arb-command"`` (the ARB commands as design states, their rate weighted; tried, not shipped:
     ``benchmarks/results/lqr-arb-command.md``) adds a 13th, the Q1 weight on the ARB command rate.
+    ``model="arb-lag-share"`` keeps the thesis design model and adds the allocation's ARB-lag share
+    (``weights["arb_lag_share"]``, :mod:`controllers.lqr`) as a 13th.
     """
     from . import lqr
 
     if model not in LQR_MODELS:
         raise ValueError(f"lqr-ca design model {model!r}: use one of {', '.join(LQR_MODELS)}")
     base = copy.deepcopy(lqr.THESIS_WEIGHTS)
-    base["model"] = model
+    base["model"] = "thesis" if model == "arb-lag-share" else model
     base["allocation"] = "qp"
     base["iso"] = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
     base["q1"] = dict(base["q1"], pitch_acc=(3.0, 1.0))
@@ -50,6 +52,9 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     ]
     if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
         params.append(TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5))
+    if model == "arb-lag-share":  # the dampers' share of the ARB force not yet delivered, 0.5 to 3 times R~_dd^-1 R~_da
+        base["arb_lag_share"] = 1.0
+        params.append(TunedParameter("ARB lag share", ("arb_lag_share",), math.log10(0.5), math.log10(3.0), 0.0))
     return base, params
 
 
@@ -103,7 +108,7 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
-LQR_MODELS = ("thesis", "arb-command")
+LQR_MODELS = ("thesis", "arb-command", "arb-lag-share")
 HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
                "heave-road+feedforward+deflection-lf")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}

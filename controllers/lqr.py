@@ -70,6 +70,10 @@ Allocation (``weights["allocation"]``):
   ARB force the 5 Hz actuator has not yet delivered, F* = c^0 v + g u_d - R~_dd^-1 R~_da (F^_arb - u_arb)
   (the Hamiltonian minimised over the dampers with the ARBs at their delivered force).  ``damper_boost`` g
   scales the damper request (g > 1 pushes the clipped law towards the on-off Skyhook-like limit).
+  ``arb_lag_share`` s (optional, absent = 1) scales the ARB-lag correction, F* = c^0 v + g u_d - s R~_dd^-1 R~_da
+  (F^_arb - u_arb).  The LQR gain gives the dampers almost no roll (R prices an ARB newton at 1/50 of a damper
+  newton), so on a rough road their roll force is this correction alone; s > 1 has them make up more of what the
+  5 Hz, 20 kN/s actuator has not delivered (``benchmarks/results/actuator-path-swap.md``).
 
 Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
 log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
@@ -148,12 +152,13 @@ THESIS_WEIGHTS: dict = {
     "iso": {"heave_wk": (0.0, 1.0), "roll_we": (0.0, 1.0), "pitch_we": (0.0, 1.0)},
     "allocation": "thesis",
     "damper_boost": 1.0,
+    # optional "arb_lag_share": the gain s on the "qp" allocation's ARB-lag correction (module docstring), absent = 1
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
 #: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS, so the shipped designs keep their hashes)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m",)
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_share")
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
@@ -385,6 +390,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         "n_filter_states": nf,
         "allocation": w["allocation"],
         "damper_boost": float(w["damper_boost"]),
+        **({"arb_lag_share": float(w["arb_lag_share"])} if "arb_lag_share" in w else {}),
         "synthesis_time_s": elapsed,
         "closed_loop_poles_design": [complex(e) for e in E],
         "max_real_pole_design": float(np.max(E.real)),
@@ -465,6 +471,7 @@ class LqrCaController:
             # ARB force an input, the Hamiltonian's R~_dd^-1 R~_da; with it a state (arb-command), its gain K_da
             self._arb_correction = (self._K[:4, 14:16] if self._arb_command
                                     else np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6]))
+            self._arb_correction = self._arb_correction * float(info.get("arb_lag_share", 1.0))
         if self._allocation == "qp-joint":
             self._metric6 = BoxQp(np.asarray(m["Rt"], dtype=float))
         p = params

@@ -207,3 +207,22 @@ def test_arb_command_design_asks_for_fewer_moves_beyond_the_actuator_rate(params
         rate = np.abs(np.diff(np.array(requests), axis=0)) / law.sample_time
         share[model] = float((rate > params.arb_force_rate_max).mean())
     assert share["thesis"] > 0.2 and share["arb-command"] < 0.01, share
+
+
+def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
+    """``weights["arb_lag_share"]`` s: the dampers make up s times the ARB force gap (R~_dd^-1 R~_da scaled), the
+    gain is the default design's, and a weight set without it designs what the shipped one does."""
+    shipped = lqr.design(params)
+    shared = lqr.design(params, weights={"arb_lag_share": 1.5})
+    assert "arb_lag_share" not in shipped.info and "arb_lag_share" not in shipped.info["weights"]
+    assert shared.info["arb_lag_share"] == 1.5
+    np.testing.assert_array_equal(shared.matrices["K"], shipped.matrices["K"])
+    a, b = lqr.LqrCaController(shipped, params), lqr.LqrCaController(shared, params)
+    np.testing.assert_allclose(b._arb_correction, 1.5 * a._arb_correction, rtol=1e-12)
+    assert np.abs(a._arb_correction).max() > 0.0
+    # a roll rate asks for ARB force the actuator has not delivered yet: the damper commands differ, the ARBs not
+    meas = np.zeros(len(MEASUREMENTS))
+    meas[3] = 0.005  # roll rate [rad/s], small enough to keep the damper commands off c_max
+    meas[14:18] = [0.2, -0.2, 0.2, -0.2]  # deflection velocities, so that the dampers can make up the gap
+    ca, cb = a.step(meas), b.step(meas)
+    assert ca[4:] == cb[4:] and max(abs(x - y) for x, y in zip(ca[:4], cb[:4])) > 1.0

@@ -139,7 +139,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "hinf-ca", "--start", "controllers/tuned/lqr-ca.json"], "tuned 'lqr-ca', not 'hinf-ca'"),
     (["--controller", "lqr-ca", "--start", "pyproject.toml"], "not a readable tuning record"),
     (["--controller", "hinf-ca", "--design-model", "arb-command"], "hinf-ca has the design models thesis, heave-road"),
-    (["--controller", "lqr-ca", "--design-model", "heave-road"], "lqr-ca has the design models thesis, arb-command"),
+    (["--controller", "lqr-ca", "--design-model", "heave-road"],
+     "lqr-ca has the design models thesis, arb-command, arb-lag-share"),
     (["--controller", "lqr-ca", "--design-model", "actuator"], "--design-model"),
     (["--controller", "lqr-ca", "--method", "nelder-mead"], "--method"),
     (["--controller", "lqr-ca", "--loss-weight", "-1"], "--loss-weight: -1.0 is outside 0..10"),
@@ -201,6 +202,20 @@ def test_the_arb_command_problem_adds_the_rate_weight_to_the_lqr_problem():
     assert [p.name for p in arb.parameters] == [p.name for p in thesis.parameters] + ["Q1 ARB command rate"]
     assert arb.parameters[-1].path == ("q1", "arb_rate", 0)
     assert arb.fingerprint() != thesis.fingerprint()
+
+
+def test_the_arb_lag_share_problem_adds_the_share_to_the_lqr_problem():
+    """``--design-model arb-lag-share``: the thesis design model's twelve scalars plus the allocation's ARB-lag
+    share, which starts at 1 (the shipped allocation)."""
+    from controllers import comfort
+
+    thesis = comfort.problem("lqr-ca", {}, ["two-bumps"])
+    share = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share")
+    assert share.base_weights["model"] == "thesis" and share.base_weights["arb_lag_share"] == 1.0
+    assert [p.name for p in share.parameters] == [p.name for p in thesis.parameters] + ["ARB lag share"]
+    assert share.parameters[-1].path == ("arb_lag_share",) and share.parameters[-1].start == 0.0
+    assert share.spec([p.start for p in share.parameters])["weights"]["arb_lag_share"] == 1.0
+    assert share.fingerprint() != thesis.fingerprint()
 
 
 def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():

@@ -119,7 +119,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     p.add_argument("--design-model", default=None, choices=sorted({m for ms in DESIGN_MODELS.values() for m in ms}),
                    help="the design model searched (default thesis); lqr-ca: arb-command adds the ARB command-rate "
-                        "weight; hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road adds a "
+                        "weight, arb-lag-share the allocation's share of the ARB lag; hinf-ca: parts joined by '+' "
+                        "(controllers.comfort.HINF_MODELS): heave-road adds a "
                         "common-mode heave road and its size, roll-road a roll road and its size, feedforward the "
                         "static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
                         "low-frequency factor")
@@ -279,7 +280,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
     options = {"model": design_model} if design_model is not None else {}
-    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, **options)  # the reference joins below (not fingerprinted)
+    # the reference joins below (not fingerprinted)
+    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
