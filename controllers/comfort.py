@@ -22,8 +22,10 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
 
     ``model="arb-command"`` (the ARB commands as design states, their rate weighted; tried, not shipped:
     ``benchmarks/results/lqr-arb-command.md``) adds a 13th, the Q1 weight on the ARB command rate.
-    ``model="arb-lag-share"`` keeps the thesis design model and adds the allocation's ARB-lag share
-    (``weights["arb_lag_share"]``, :mod:`controllers.lqr`) as a 13th.
+    ``model="arb-lag-share"`` keeps the thesis design model and adds the allocation's ARB-lag share and the
+    lateral acceleration that fades it out (``weights["arb_lag_share"]``, ``["arb_lag_gate"]``,
+    :mod:`controllers.lqr`) as a 13th and 14th, starting at the by-hand trial's 1.5 and 0.2 m/s^2
+    (``benchmarks/results/tune-lqr-ca-arb-lag-share.md``).
     """
     from . import lqr
 
@@ -53,8 +55,11 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
         params.append(TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5))
     if model == "arb-lag-share":  # the dampers' share of the ARB force not yet delivered, 0.5 to 3 times R~_dd^-1 R~_da
-        base["arb_lag_share"] = 1.0
-        params.append(TunedParameter("ARB lag share", ("arb_lag_share",), math.log10(0.5), math.log10(3.0), 0.0))
+        base["arb_lag_share"], base["arb_lag_gate"] = 1.5, 0.2
+        params.append(TunedParameter("ARB lag share", ("arb_lag_share",), math.log10(0.5), math.log10(3.0),
+                                     math.log10(1.5)))
+        params.append(TunedParameter("ARB lag gate", ("arb_lag_gate",), math.log10(0.05), math.log10(5.0),
+                                     math.log10(0.2)))
     return base, params
 
 

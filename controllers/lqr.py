@@ -73,7 +73,11 @@ Allocation (``weights["allocation"]``):
   ``arb_lag_share`` s (optional, absent = 1) scales the ARB-lag correction, F* = c^0 v + g u_d - s R~_dd^-1 R~_da
   (F^_arb - u_arb).  The LQR gain gives the dampers almost no roll (R prices an ARB newton at 1/50 of a damper
   newton), so on a rough road their roll force is this correction alone; s > 1 has them make up more of what the
-  5 Hz, 20 kN/s actuator has not delivered (``benchmarks/results/actuator-path-swap.md``).
+  5 Hz, 20 kN/s actuator has not delivered (``benchmarks/results/actuator-path-swap.md``).  In a manoeuvre the gap
+  is the a_y feed-forward's large, slow roll moment, which clipped damper forces cannot hold and chase at the cost
+  of heave and pitch (sine with dwell W_k 1.20 -> 1.35 at s = 1.5).  So ``arb_lag_gate`` a_g (optional) fades the
+  extra share out with the measured lateral acceleration, s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g)
+  (:func:`arb_lag_share`): gain scheduling on a measured signal, one law for every scenario.
 
 Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
 log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
@@ -152,13 +156,14 @@ THESIS_WEIGHTS: dict = {
     "iso": {"heave_wk": (0.0, 1.0), "roll_we": (0.0, 1.0), "pitch_we": (0.0, 1.0)},
     "allocation": "thesis",
     "damper_boost": 1.0,
-    # optional "arb_lag_share": the gain s on the "qp" allocation's ARB-lag correction (module docstring), absent = 1
+    # optional "arb_lag_share": the gain s on the "qp" allocation's ARB-lag correction (module docstring), absent = 1;
+    # optional "arb_lag_gate": the |a_y| [m/s^2] at which that gain has faded back to 1 (arb_lag_share), absent = none
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
 #: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS, so the shipped designs keep their hashes)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_share")
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_share", "arb_lag_gate")
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
@@ -390,7 +395,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         "n_filter_states": nf,
         "allocation": w["allocation"],
         "damper_boost": float(w["damper_boost"]),
-        **({"arb_lag_share": float(w["arb_lag_share"])} if "arb_lag_share" in w else {}),
+        **({k: float(w[k]) for k in ("arb_lag_share", "arb_lag_gate") if k in w}),
         "synthesis_time_s": elapsed,
         "closed_loop_poles_design": [complex(e) for e in E],
         "max_real_pole_design": float(np.max(E.real)),
@@ -471,7 +476,8 @@ class LqrCaController:
             # ARB force an input, the Hamiltonian's R~_dd^-1 R~_da; with it a state (arb-command), its gain K_da
             self._arb_correction = (self._K[:4, 14:16] if self._arb_command
                                     else np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6]))
-            self._arb_correction = self._arb_correction * float(info.get("arb_lag_share", 1.0))
+            self._lag_share = float(info.get("arb_lag_share", 1.0))
+            self._lag_gate = float(info.get("arb_lag_gate", 0.0))
         if self._allocation == "qp-joint":
             self._metric6 = BoxQp(np.asarray(m["Rt"], dtype=float))
         p = params
@@ -520,7 +526,8 @@ class LqrCaController:
             arb_assumed = u[4:6]
         ud = self._boost * u[:4] if self._boost != 1.0 else u[:4]
         if self._allocation == "qp":
-            ud = ud - self._arb_correction @ (self._f_hat - arb_assumed)
+            share = arb_lag_share(self._lag_share, self._lag_gate, float(wm[1])) if self._lag_share != 1.0 else 1.0
+            ud = ud - share * (self._arb_correction @ (self._f_hat - arb_assumed))
             f_des = self._c0 * v + ud
             c = qp_damping(f_des.tolist(), v.tolist(), self._metric, self._c_min, self._c_max, c_nominal=self._c0)
             fm = self._f_max
@@ -549,6 +556,17 @@ class LqrCaController:
             d = self._aa * (target - self._f_hat[i])
             self._f_hat[i] += min(max(d, -self._rate_step), self._rate_step)
         return cmd
+
+
+def arb_lag_share(share: float, gate: float, a_y: float) -> float:
+    """The "qp" allocation's share of the ARB force gap at the measured lateral acceleration ``a_y`` [m/s^2].
+
+    ``share`` s away from cornering, fading linearly to 1 (the Hamiltonian's own share) at ``|a_y| = gate``;
+    ``gate <= 0`` means no fading (s everywhere).
+    """
+    if gate <= 0.0:
+        return share
+    return 1.0 + (share - 1.0) * max(0.0, 1.0 - abs(a_y) / gate)
 
 
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:

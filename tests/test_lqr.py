@@ -210,7 +210,7 @@ def test_arb_command_design_asks_for_fewer_moves_beyond_the_actuator_rate(params
 
 
 def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
-    """``weights["arb_lag_share"]`` s: the dampers make up s times the ARB force gap (R~_dd^-1 R~_da scaled), the
+    """``weights["arb_lag_share"]`` s: the dampers make up s times the ARB force gap (through R~_dd^-1 R~_da), the
     gain is the default design's, and a weight set without it designs what the shipped one does."""
     shipped = lqr.design(params)
     shared = lqr.design(params, weights={"arb_lag_share": 1.5})
@@ -218,11 +218,31 @@ def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
     assert shared.info["arb_lag_share"] == 1.5
     np.testing.assert_array_equal(shared.matrices["K"], shipped.matrices["K"])
     a, b = lqr.LqrCaController(shipped, params), lqr.LqrCaController(shared, params)
-    np.testing.assert_allclose(b._arb_correction, 1.5 * a._arb_correction, rtol=1e-12)
-    assert np.abs(a._arb_correction).max() > 0.0
+    np.testing.assert_array_equal(b._arb_correction, a._arb_correction)  # R~_dd^-1 R~_da, scaled at each step
+    assert b._lag_share == 1.5 and b._lag_gate == 0.0 and np.abs(a._arb_correction).max() > 0.0
     # a roll rate asks for ARB force the actuator has not delivered yet: the damper commands differ, the ARBs not
     meas = np.zeros(len(MEASUREMENTS))
     meas[3] = 0.005  # roll rate [rad/s], small enough to keep the damper commands off c_max
     meas[14:18] = [0.2, -0.2, 0.2, -0.2]  # deflection velocities, so that the dampers can make up the gap
     ca, cb = a.step(meas), b.step(meas)
     assert ca[4:] == cb[4:] and max(abs(x - y) for x, y in zip(ca[:4], cb[:4])) > 1.0
+
+
+def test_the_arb_lag_gate_fades_the_extra_share_out_with_the_lateral_acceleration(params):
+    """s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g): s at a_y = 0, 1 from |a_y| = a_g on, either sign; no gate,
+    s everywhere.  A law with the gate at |a_y| beyond it commands what the shipped law does."""
+    assert lqr.arb_lag_share(1.5, 0.2, 0.0) == 1.5
+    assert lqr.arb_lag_share(1.5, 0.2, 0.1) == pytest.approx(1.25)
+    assert lqr.arb_lag_share(1.5, 0.2, -0.1) == pytest.approx(1.25)
+    assert lqr.arb_lag_share(1.5, 0.2, 0.3) == 1.0 and lqr.arb_lag_share(1.5, 0.0, 3.0) == 1.5
+    shipped = lqr.LqrCaController(lqr.design(params), params)
+    gated = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2}), params)
+    assert gated._lag_gate == 0.2
+    meas = np.zeros(len(MEASUREMENTS))
+    meas[3], meas[14:18] = 0.005, [0.2, -0.2, 0.2, -0.2]
+    meas[19] = 0.5  # a_y beyond the gate: the Hamiltonian's own share
+    assert gated.step(meas) == shipped.step(meas)
+    shipped.reset()
+    gated.reset()
+    meas[19] = 0.1  # inside it: more of the gap made up
+    assert gated.step(meas)[:4] != shipped.step(meas)[:4]

@@ -204,17 +204,19 @@ def test_the_arb_command_problem_adds_the_rate_weight_to_the_lqr_problem():
     assert arb.fingerprint() != thesis.fingerprint()
 
 
-def test_the_arb_lag_share_problem_adds_the_share_to_the_lqr_problem():
+def test_the_arb_lag_share_problem_adds_the_share_and_its_gate_to_the_lqr_problem():
     """``--design-model arb-lag-share``: the thesis design model's twelve scalars plus the allocation's ARB-lag
-    share, which starts at 1 (the shipped allocation)."""
+    share and the |a_y| that fades it out, starting at the by-hand trial's 1.5 and 0.2 m/s^2."""
     from controllers import comfort
 
     thesis = comfort.problem("lqr-ca", {}, ["two-bumps"])
     share = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share")
-    assert share.base_weights["model"] == "thesis" and share.base_weights["arb_lag_share"] == 1.0
-    assert [p.name for p in share.parameters] == [p.name for p in thesis.parameters] + ["ARB lag share"]
-    assert share.parameters[-1].path == ("arb_lag_share",) and share.parameters[-1].start == 0.0
-    assert share.spec([p.start for p in share.parameters])["weights"]["arb_lag_share"] == 1.0
+    assert share.base_weights["model"] == "thesis"
+    assert [p.name for p in share.parameters] == [p.name for p in thesis.parameters] + ["ARB lag share",
+                                                                                       "ARB lag gate"]
+    assert [p.path for p in share.parameters[-2:]] == [("arb_lag_share",), ("arb_lag_gate",)]
+    weights = share.spec([p.start for p in share.parameters])["weights"]
+    assert weights["arb_lag_share"] == pytest.approx(1.5) and weights["arb_lag_gate"] == pytest.approx(0.2)
     assert share.fingerprint() != thesis.fingerprint()
 
 
