@@ -182,6 +182,19 @@ static void advance_actuators(LawState *s, const double requested[2], const doub
 """
 
 
+#: the "qp" allocation's share of the ARB force gap, faded out with |a_y| (controllers.lqr.arb_lag_share)
+_SHARE_LINES = r"""        {
+            double share = LAG_SHARE;
+            if (LAG_GATE > 0.0) {
+                const double ay = y[Y_A_Y] < 0.0 ? -y[Y_A_Y] : y[Y_A_Y];
+                const double fade = 1.0 - ay / LAG_GATE;
+                share = 1.0 + (LAG_SHARE - 1.0) * (fade > 0.0 ? fade : 0.0);
+            }
+            for (p = 0; p < 4; p++) corr[p] *= share;
+        }
+"""
+
+
 def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     from controllers.lqr import LqrCaController
 
@@ -214,10 +227,14 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("CA", law._Ca, "body accelerations of the design model: a = Ca x + Da F + Dma w_m")
                    + c_array("DA", law._Da, "Da (the six actuator force deviations)")
                    + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
+    shared = qp and law._lag_share != 1.0
     if qp:
         consts += (_qp_constants(law._metric)
                    + c_array("ARB_CORR", law._arb_correction, "dampers make up the ARB force gap: R~_dd^-1 R~_da, "
                              "or K_da when the ARB force is a state (arb-command)"))
+    if shared:
+        consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
+                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none"))
     guard = law._end_margin > 0.0
     if guard:
         consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
@@ -306,13 +323,14 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         gap[0] = s->f_hat[0] - ASSUMED_FRONT;
         gap[1] = s->f_hat[1] - ASSUMED_REAR;
         mat_vec(4, 2, &ARB_CORR[0][0], gap, corr);
-        for (p = 0; p < 4; p++) ud[p] = ud[p] - corr[p];
+SHARE_LINES        for (p = 0; p < 4; p++) ud[p] = ud[p] - corr[p];
         for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
         qp_damping(damper, v, lim, u);
         u[4] = clip(f[4], -lim->f_max, lim->f_max);
         u[5] = clip(f[5], -lim->f_max, lim->f_max);
     }
-""".replace("ASSUMED_FRONT", assumed[0]).replace("ASSUMED_REAR", assumed[1])
+""".replace("ASSUMED_FRONT", assumed[0]).replace("ASSUMED_REAR", assumed[1]).replace(
+            "SHARE_LINES", _SHARE_LINES if shared else "")
     else:
         body += r"""    /* Stage 3 (thesis): CA1 + CA2 */
     for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + ud[p];
