@@ -210,11 +210,12 @@ def test_arb_command_design_asks_for_fewer_moves_beyond_the_actuator_rate(params
 
 
 def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
-    """``weights["arb_lag_share"]`` s: the dampers make up s times the ARB force gap (through R~_dd^-1 R~_da), the
-    gain is the default design's, and a weight set without it designs what the shipped one does."""
-    shipped = lqr.design(params)
-    shared = lqr.design(params, weights={"arb_lag_share": 1.5})
-    assert "arb_lag_share" not in shipped.info and "arb_lag_share" not in shipped.info["weights"]
+    """``weights["arb_lag_share"]`` s: the dampers make up s times the ARB force gap (through R~_dd^-1 R~_da) and
+    the gain is the one of s = 1; the thesis-structure weights have no share at all."""
+    thesis = lqr.design(params, weights=lqr.THESIS_WEIGHTS)
+    assert "arb_lag_share" not in thesis.info and "arb_lag_share" not in thesis.info["weights"]
+    shipped = lqr.design(params, weights={"arb_lag_share": 1.0, "arb_lag_gate": 0.0})
+    shared = lqr.design(params, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.0})
     assert shared.info["arb_lag_share"] == 1.5
     np.testing.assert_array_equal(shared.matrices["K"], shipped.matrices["K"])
     a, b = lqr.LqrCaController(shipped, params), lqr.LqrCaController(shared, params)
@@ -230,12 +231,12 @@ def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
 
 def test_the_arb_lag_gate_fades_the_extra_share_out_with_the_lateral_acceleration(params):
     """s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g): s at a_y = 0, 1 from |a_y| = a_g on, either sign; no gate,
-    s everywhere.  A law with the gate at |a_y| beyond it commands what the shipped law does."""
+    s everywhere.  A law with the gate at |a_y| beyond it commands what the law of s = 1 does."""
     assert lqr.arb_lag_share(1.5, 0.2, 0.0) == 1.5
     assert lqr.arb_lag_share(1.5, 0.2, 0.1) == pytest.approx(1.25)
     assert lqr.arb_lag_share(1.5, 0.2, -0.1) == pytest.approx(1.25)
     assert lqr.arb_lag_share(1.5, 0.2, 0.3) == 1.0 and lqr.arb_lag_share(1.5, 0.0, 3.0) == 1.5
-    shipped = lqr.LqrCaController(lqr.design(params), params)
+    shipped = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.0}), params)
     gated = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2}), params)
     assert gated._lag_gate == 0.2
     meas = np.zeros(len(MEASUREMENTS))

@@ -104,7 +104,7 @@ def test_generated_law_gives_the_python_commands(case, tmp_path):
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
-    """The shipped LQR weights with the "qp" allocation's ARB-lag share and its a_y gate: the class C road's
+    """The default LQR weights with the "qp" allocation's ARB-lag share and its a_y gate: the class C road's
     measurements with a_y swept through the gate (0 to 2.5 a_g, both signs), so that the share is full, fading
     and back at 1 in one sequence."""
     p = load_params()
@@ -118,8 +118,8 @@ def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(t
     got = _c_commands(exe, meas, p)
     scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
     assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12
-    shipped = lqr.LqrCaController(lqr.design(p), p)
-    assert not np.array_equal(expected, np.array([shipped.step(m) for m in meas]))  # the share acts
+    unshared = lqr.LqrCaController(lqr.design(p, weights={"arb_lag_share": 1.0}), p)
+    assert not np.array_equal(expected, np.array([unshared.step(m) for m in meas]))  # the share acts
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
