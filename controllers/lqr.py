@@ -88,9 +88,12 @@ for the thesis-structure LQR); the W_e pitch target holds (<= 1.17); the worst v
 (sine with dwell and ramp W_k, E road W_k), and no candidate the tuner evaluated has both >= 15/18 wins and a
 worst ratio <= 1.15: the wins come at the price of the worst case (13/18 wins with a worst ratio of 1.63).
 A heavy ARB warp penalty keeps the ARB path off its limits on one-sided bumps.  With the ARB commands rate limited
-that run was continued (``cosim tune --start``, 80 evaluations, 16 min; 4/18 wins, worst 1.22), and the shipped set
-is its compass-search polish (``cosim tune --method compass``, 287 evaluations, 49 min; 6/18 wins, worst 1.20,
-objective 1.92 -> 1.73; ``benchmarks/results/tune-lqr-ca-compass.md``).
+that run was continued (``cosim tune --start``, 80 evaluations, 16 min; 4/18 wins, worst 1.22), and the set shipped
+next was its compass-search polish (``cosim tune --method compass``, 287 evaluations, 49 min; 6/18 wins, worst 1.20,
+objective 1.92 -> 1.73; ``benchmarks/results/tune-lqr-ca-compass.md``).  The shipped set adds the allocation's
+ARB-lag share and its a_y gate to that point (``cosim tune --design-model arb-lag-share --method compass``, 169
+evaluations, 22 min; 10/18 wins, worst 1.15, objective 1.73 -> 1.22;
+``benchmarks/results/tune-lqr-ca-arb-lag-share.md``).
 
 Run time (1 ms)
 ---------------
