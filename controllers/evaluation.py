@@ -213,10 +213,19 @@ def design_spec(spec: dict) -> tuple[Any, dict]:
     if controller not in DESIGNED_NAMES:
         return None, record
     nominal = load_params()
-    try:
-        artifact, syn = design_candidate(controller, spec.get("weights"), nominal)
-    except Exception as exc:  # a weight set may make the synthesis fail: a hard penalty, not a crash
-        return None, {"failed": f"{type(exc).__name__}: {exc}"}
+    # the default design is the shipped artifact where one matches: an LMI synthesis solved to "optimal_inaccurate"
+    # need not give the same controller twice, and the figures are of what ships
+    from .registry import shipped_design
+
+    shipped = shipped_design(controller, nominal) if spec.get("weights") is None else None
+    if shipped is not None:
+        artifact, syn = shipped, float(shipped.info.get("synthesis_time_s", math.nan))
+        record["shipped"] = True
+    else:
+        try:
+            artifact, syn = design_candidate(controller, spec.get("weights"), nominal)
+        except Exception as exc:  # a weight set may make the synthesis fail: a hard penalty, not a crash
+            return None, {"failed": f"{type(exc).__name__}: {exc}"}
     record["synthesis_time_s"] = syn
     if spec.get("grid", True):
         from .registry import robust_stability_grid

@@ -88,6 +88,14 @@ def synthesize(name: str, params: VehicleParams, cache_dir: str | Path, *,
     return cached_design(name, inputs, lambda: module.design(params, sample_time), cache_dir)
 
 
+def shipped_design(name: str, params: VehicleParams, *,
+                   sample_time: float = SAMPLE_TIME_S) -> DesignArtifact | None:
+    """The shipped artifact (``controllers/designs``) of the controller's default design for ``params``, or None
+    when none matches its design inputs (then :func:`synthesize` would design it afresh)."""
+    path = SHIPPED_DESIGNS / f"{name}-{inputs_hash(design_inputs(name, params, sample_time))}.npz"
+    return load_artifact(path) if path.is_file() else None
+
+
 def design_inputs(name: str, params: VehicleParams, sample_time: float = SAMPLE_TIME_S) -> dict:
     """Everything a controller's design depends on (its cache key)."""
     module = design_module(name)

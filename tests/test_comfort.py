@@ -82,3 +82,21 @@ def test_a_cached_reference_is_keyed_by_the_code_it_ran(tmp_path, monkeypatch):
 
     out = ev.reference(scenarios, cache_dir=tmp_path, evaluate=evaluate)
     assert calls == [5] and out["passive"] == {"two-bumps": {"stub": True}}
+
+
+@pytest.mark.parametrize("controller", ["lqr-ca", "hinf-ca", "lpv-hinf"])
+def test_the_default_design_of_a_spec_is_the_shipped_artifact(controller):
+    """A spec without weights evaluates what ships (controllers/designs), not a fresh synthesis: LPV-H-inf's LMI
+    solves end "optimal_inaccurate" and need not give the same controller twice."""
+    from controllers.registry import SHIPPED_DESIGNS, shipped_design
+
+    artifact, record = ev.design_spec({"controller": controller, "weights": None, "grid": False})
+    shipped = shipped_design(controller, load_params())
+    assert shipped is not None and record["shipped"] is True
+    assert any(SHIPPED_DESIGNS.glob(f"{controller}-*.npz"))
+    for name, matrix in shipped.matrices.items():
+        np.testing.assert_array_equal(artifact.matrices[name], matrix, err_msg=name)
+    assert record["synthesis_time_s"] == shipped.info["synthesis_time_s"]
+    if controller == "lqr-ca":  # weights given, even the default ones: designed here
+        _, designed = ev.design_spec({"controller": controller, "weights": {}, "grid": False})
+        assert "shipped" not in designed
