@@ -159,14 +159,15 @@ THESIS_WEIGHTS: dict = {
     "iso": {"heave_wk": (0.0, 1.0), "roll_we": (0.0, 1.0), "pitch_we": (0.0, 1.0)},
     "allocation": "thesis",
     "damper_boost": 1.0,
-    # optional "arb_lag_share": the gain s on the "qp" allocation's ARB-lag correction (module docstring), absent = 1;
-    # optional "arb_lag_gate": the |a_y| [m/s^2] at which that gain has faded back to 1 (arb_lag_share), absent = none
+    # the "qp" allocation's share of the ARB force gap and the |a_y| that fades it out: the Hamiltonian's own
+    # share, no fading (stated here so that a full weight set given as overrides, like this one, sets them)
+    "arb_lag_share": 1.0, "arb_lag_gate": 0.0,
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
-#: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS, so the shipped designs keep their hashes)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_share", "arb_lag_gate")
+#: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS)
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m",)
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")

@@ -71,17 +71,18 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     artifact of the best point written as for CMA-ES; --loss-weight prices each losing pair in every score."""
     out = tmp_path / "compass"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
-                 "controllers/tuned/lqr-ca.json", "--sigma0", "0.05", "--budget", "1", "--workers", "2",
-                 "--loss-weight", "0.25")
+                 "controllers/tuned/lqr-ca.json", "--design-model", "arb-lag-share", "--sigma0", "0.05", "--budget",
+                 "1", "--workers", "2", "--loss-weight", "0.25")
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
     from controllers import comfort, compass
     from cosim.study.tune import warm_start
 
-    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), ROOT / "controllers" / "tuned" / "lqr-ca.json")
+    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share"),
+                      ROOT / "controllers" / "tuned" / "lqr-ca.json")
     u0 = [(p.start - p.lower) / (p.upper - p.lower) for p in warm.parameters]
-    poll = compass.poll_points(u0, 0.05)  # 24, less a move a bound cancels
+    poll = compass.poll_points(u0, 0.05)  # 28, less a move a bound cancels
     assert record["method"] == "compass" and record["generations"] == 1
     assert record["evaluations"] == 1 + len(poll) and len(poll) >= 20
     start = [p.start for p in warm.parameters]
@@ -168,8 +169,8 @@ def test_a_warm_start_begins_at_the_record_s_best_point(tmp_path):
     partial = dict(rec, parameters=rec["parameters"][:-1], best=dict(rec["best"], x=rec["best"]["x"][:-1]))
     path = tmp_path / "partial.json"
     path.write_text(json.dumps(partial))
-    cold = comfort.problem("lqr-ca", {}, ["two-bumps"])
-    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"]), path)
+    cold = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share")  # the shipped record's problem
+    warm = warm_start(comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share"), path)
     best = dict(zip([p["name"] for p in partial["parameters"]], partial["best"]["x"]))
     expected = [min(max(best[p.name], p.lower), p.upper) if p.name in best else p.start for p in cold.parameters]
     assert [p.start for p in warm.parameters] == expected

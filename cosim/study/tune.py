@@ -176,7 +176,8 @@ def warm_start(problem, record: str | Path):
     unknown = sorted(set(names) - {p.name for p in problem.parameters})
     if unknown or len(x) != len(names):
         raise ConfigurationError(f"--start: {path} tuned parameters {problem.controller!r}'s problem does not have: "
-                                 f"{', '.join(unknown) or 'x and parameters differ in length'}")
+                                 f"{', '.join(unknown) or 'x and parameters differ in length'} (a record of another "
+                                 f"design model? give its --design-model)")
     best = dict(zip(names, x))
     problem.parameters = [dataclasses.replace(p, start=min(max(best[p.name], p.lower), p.upper))
                           if p.name in best else p for p in problem.parameters]
