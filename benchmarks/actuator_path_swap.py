@@ -80,20 +80,11 @@ class ForceSplit:
         self.gain, self.requested, self.delivered = [], [], []
 
     def step(self, measurements):
-        meas = np.asarray(measurements, dtype=float)
-        v = meas[14:18]
-        law = self.law
-        if hasattr(law, "_K"):  # the LQR's request before its allocation, as LqrCaController.step forms it
-            x = law._x.copy()
-            x[:14] = meas[:14]
-            wm = meas[18:20]
-            u = law._U @ wm - law._K @ (x - law._X @ wm)
-            ud = law._boost * u[:4]
-            self.gain.append(AXLE_PARTS @ ud)
-            if law._allocation == "qp":  # plus the dampers' share of the ARB force not yet delivered
-                ud = ud - law._arb_correction @ (law._f_hat - u[4:6])
-            self.requested.append(AXLE_PARTS @ ud)
-        cmd = law.step(measurements)
+        v = np.asarray(measurements, dtype=float)[14:18]
+        cmd = self.law.step(measurements)
+        if hasattr(self.law, "damper_request"):  # LqrCaController: what its step handed the allocation
+            self.gain.append(AXLE_PARTS @ self.law.gain_request)
+            self.requested.append(AXLE_PARTS @ self.law.damper_request)
         self.delivered.append(AXLE_PARTS @ ((np.asarray(cmd[:4]) - self.c_nominal) * v))
         return cmd
 

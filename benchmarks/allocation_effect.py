@@ -43,13 +43,9 @@ class TracingLaw(lqr.LqrCaController):
         self.trace: list[tuple[np.ndarray, np.ndarray]] = []
 
     def step(self, measurements):
-        meas = np.asarray(measurements, dtype=float)
-        v, wm = meas[14:18], meas[18:20]
-        x = self._x.copy()
-        x[:14] = meas[:14]
-        u = self._U @ wm - self._K @ (x - self._X @ wm)
-        request = self._c0 * v + self._boost * u[:4]
+        v = np.asarray(measurements, dtype=float)[14:18]
         cmd = super().step(measurements)
+        request = self._c0 * v + self.gain_request
         self.trace.append((request * v, np.stack([request, np.asarray(cmd[:4]) * v])))
         return cmd
 

@@ -188,7 +188,17 @@ def _merge(base: dict, overrides: dict | None) -> dict:
 DEFAULT_WEIGHTS: dict = _merge(THESIS_WEIGHTS, TUNING["best"]["weights"]) if TUNING else _merge(THESIS_WEIGHTS, {})
 
 
+#: the keys of every full weight set, since the first tuning records (a record's weights name them all)
+_FULL_SET_KEYS = frozenset({"model", "q2", "q1", "r", "feedforward", "roll_share_front", "iso", "allocation",
+                            "damper_boost"})
+
+
 def _weights(overrides: dict | None) -> dict:
+    """``overrides`` on the default (tuned) set; a full weight set (a tuning record's) on the thesis-structure set
+    instead, so that a key added since the record was written (the ARB-lag share) keeps its neutral value there
+    rather than taking the shipped one."""
+    if overrides and _FULL_SET_KEYS <= set(overrides):
+        return _merge(THESIS_WEIGHTS, overrides)
     return _merge(DEFAULT_WEIGHTS, overrides)
 
 
@@ -503,6 +513,10 @@ class LqrCaController:
         self._x = np.zeros(self._n)
         self._u_arb = np.zeros(2)  # the ARB commands last sent (the arb-command design's states u_a)
         self._arb_limit.reset()
+        # the last step's damper force deviations before the allocation: the gain's g u_d, and with the "qp"
+        # allocation's ARB-lag share the request the allocation was handed (for tracing; the law never reads them)
+        self.gain_request = np.zeros(4)
+        self.damper_request = np.zeros(4)
 
     def step(self, measurements: Sequence[float]) -> list[float]:
         """Commands [c x 4, F_arb,f, F_arb,r] for the measurements (plant.signals.MEASUREMENTS order)."""
@@ -529,9 +543,12 @@ class LqrCaController:
         else:
             arb_assumed = u[4:6]
         ud = self._boost * u[:4] if self._boost != 1.0 else u[:4]
+        # g u_d, and the deviation from c^0 zdef' handed to the allocation (read by benchmarks' tracers)
+        self.gain_request = self.damper_request = ud
         if self._allocation == "qp":
             share = arb_lag_share(self._lag_share, self._lag_gate, float(wm[1])) if self._lag_share != 1.0 else 1.0
             ud = ud - share * (self._arb_correction @ (self._f_hat - arb_assumed))
+            self.damper_request = ud
             f_des = self._c0 * v + ud
             c = qp_damping(f_des.tolist(), v.tolist(), self._metric, self._c_min, self._c_max, c_nominal=self._c0)
             fm = self._f_max

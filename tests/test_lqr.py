@@ -249,3 +249,15 @@ def test_the_arb_lag_gate_fades_the_extra_share_out_with_the_lateral_acceleratio
     gated.reset()
     meas[19] = 0.1  # inside it: more of the gap made up
     assert gated.step(meas)[:4] != shipped.step(meas)[:4]
+
+
+def test_a_full_weight_set_without_the_arb_lag_share_keeps_it_neutral(params):
+    """A tuning record written before the ARB-lag share existed names every other key: designed from it, the share
+    is the thesis set's 1 (no gate), not the shipped one; a partial override still starts from the shipped set."""
+    shipped = lqr.DEFAULT_WEIGHTS
+    full = {k: v for k, v in shipped.items() if k not in ("arb_lag_share", "arb_lag_gate")}
+    old = lqr.design(params, weights=full)
+    assert old.info["arb_lag_share"] == 1.0 and old.info["arb_lag_gate"] == 0.0
+    partial = lqr.design(params, weights={"damper_boost": 1.2})
+    assert partial.info["arb_lag_share"] == float(shipped["arb_lag_share"])
+    assert partial.info["arb_lag_gate"] == float(shipped["arb_lag_gate"])
