@@ -232,13 +232,12 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
 def rescore(score: float, breakdown: dict, loss_weight: float) -> float:
     """``score`` of a scored candidate recomputed under another ``loss_weight`` (from its ``breakdown``).
 
-    Only the count term depends on the weight, and the breakdown keeps every ratio it counts, so a stored record
-    is re-scored without simulating it again.  A candidate with a hard failure keeps its score.
+    Only the count term depends on the weight, and the breakdown keeps the counted pairs and wins, so a stored
+    record is re-scored without simulating it again.  A candidate with a hard failure keeps its score.
     """
-    if "ratios" not in breakdown:
+    if "terms" not in breakdown:
         return float(score)
-    losses = sum(1 for key, r in breakdown["ratios"].items()
-                 if not key.endswith("|" + PITCH) and r > 1.0)
+    losses = breakdown["pairs"] - breakdown["wins"]
     return float(score - breakdown["terms"]["count_above_1"] + loss_weight * losses)
 
 
