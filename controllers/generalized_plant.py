@@ -139,6 +139,10 @@ class HinfWeights:
     alloc_pitch: float = 1.0
     alloc_reg: float = 0.05
     damper_boost: float = 1.0
+    # the "qp" allocation's share s of the ARB force gap the dampers make up, faded to 1 at |a_y| = arb_lag_gate
+    # [m/s^2] (controllers.allocation.arb_lag_share; gate <= 0: no fading); s = 1: M_dd^-1 M_da as designed
+    arb_lag_share: float = 1.0
+    arb_lag_gate: float = 0.0
     # static a_y feed-forward on the ARB commands (module docstring); False: none
     ay_feedforward: bool = False
     # synthesis: the central (minimum-entropy) controller at gamma = gamma_relax * the smallest certified gamma;
@@ -147,8 +151,8 @@ class HinfWeights:
 
     def as_dict(self) -> dict:
         """The weight set as plain data; each opt-in field (heave road, roll road, a_y feed-forward,
-        ``gamma_relax``, the deflection weight's low-frequency factor) only when it is on, so the designs made
-        before it existed keep their hashes."""
+        ``gamma_relax``, the deflection weight's low-frequency factor, the ARB-lag share) only when it is on, so
+        the designs made before it existed keep their hashes."""
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
@@ -160,6 +164,8 @@ class HinfWeights:
             del d["deflection_low_frequency_factor"], d["deflection_corner_hz"]
         if not self.ay_feedforward:
             del d["ay_feedforward"]
+        if self.arb_lag_share == 1.0:
+            del d["arb_lag_share"], d["arb_lag_gate"]
         return d
 
     def exogenous(self) -> list[str]:

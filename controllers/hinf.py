@@ -21,35 +21,36 @@ Run time (every sample)
     the variant that is better on the ISO metrics, see ``DEFAULT_REALLOCATE``.
 
 ISO comfort (issue 11)
-    ``HinfWeights.heave_weighting = "iso"``: the Annex A W_k (6 states) replaces (5.11) on the heave
-    acceleration; ``roll_acc_weighting = "iso"`` puts W_e on the roll acceleration, ``pitch_acc_scale`` > 0 adds
-    W_e on the pitch acceleration.  ``allocation = "qp"``: the four damper forces closest to the request in the
-    body-acceleration metric G^T diag(alloc) G + reg I (``allocation_metric``), with the ARB force the limited
-    actuator has not delivered yet (the anti-windup model's f_act) made up by the dampers; ``damper_boost``
-    scales the damper request.  The shipped weights are the CMA-ES choice of ``benchmarks/tune_comfort.py``
-    (controllers/tuned/hinf-ca.json; 11 log-scaled scalars, 100 evaluations of the ten built-ins, 49.5 min on
-    the loaded 2-core machine): it raises the roll performance a lot (two-bumps W_e roll 0.39 of the best
-    baseline, ISO roads 0.82-1.12) but not the vertical one (W_k 1.36-1.50 of the best baseline on the ISO
-    roads, i.e. about passive): the tuner *lowered* the W_k weight (heave_acc_scale 0.1 -> 1.9 m/s^2), because
-    with a heavy W_k the worst-case gain gamma is the road -> heave channel near wheel hop, which no damper
+    ``HinfWeights.heave_weighting = "iso"``: the Annex A W_k (6 states) replaces (5.11) on the heave acceleration;
+    ``roll_acc_weighting = "iso"`` puts W_e on the roll acceleration, ``pitch_acc_scale`` > 0 adds W_e on the pitch
+    acceleration.  ``allocation = "qp"``: the four damper forces closest to the request in the body-acceleration
+    metric G^T diag(alloc) G + reg I (``allocation_metric``), with the ARB force the limited actuator has not
+    delivered yet (the anti-windup model's f_act) made up by the dampers; ``damper_boost`` scales the damper
+    request, ``arb_lag_share`` s (with its a_y gate ``arb_lag_gate``) the made-up share, as in LQR + CA
+    (:func:`controllers.allocation.arb_lag_share`).  The shipped weights are the CMA-ES choice of
+    ``benchmarks/tune_comfort.py`` (controllers/tuned/hinf-ca.json; 11 log-scaled scalars, 100 evaluations of the
+    ten built-ins, 49.5 min on the loaded 2-core machine): it raises the roll performance a lot (two-bumps W_e roll
+    0.39 of the best baseline, ISO roads 0.82-1.12) but not the vertical one (W_k 1.36-1.50 of the best baseline on
+    the ISO roads, i.e. about passive): the tuner *lowered* the W_k weight (heave_acc_scale 0.1 -> 1.9 m/s^2),
+    because with a heavy W_k the worst-case gain gamma is the road -> heave channel near wheel hop, which no damper
     force of the design model reduces much, and every other channel goes slack.  An H-inf norm bounds the worst
     frequency; the ISO metric is an RMS over the road spectrum: the two objectives disagree in the damper channel.
     ``HinfWeights.heave_road_bound`` > 0 adds a common-mode heave road whose heave peak sits at the body resonance;
     tuned with it (``cosim tune --design-model heave-road``) the dampers do work for heave, but the heave channel
     then sets gamma and the manoeuvre roll goes slack, so it is not the shipped set
-    (benchmarks/results/tune-hinf-ca-heave-road.md).
-    ``HinfWeights.ay_feedforward`` adds the LQR's static a_y feed-forward U_y (the ARB forces that hold the car
-    level in a steady turn) to the ARB commands, in the generalized plant and as the controller's a_y -> ARB gain,
-    so the feedback is designed around a car that no longer leans in a steady turn.  With the heave road it keeps
-    the heave-road gains and buys part of the roll back, not enough to ship; ``roll_road_bound`` > 0 (a common-mode
-    roll road, left + / right -) makes the ARBs hold the body level over one-sided bumps, into the bump stops
+    (benchmarks/results/tune-hinf-ca-heave-road.md). ``HinfWeights.ay_feedforward`` adds the LQR's static a_y
+    feed-forward U_y (the ARB forces that hold the car level in a steady turn) to the ARB commands, in the
+    generalized plant and as the controller's a_y -> ARB gain, so the feedback is designed around a car that no
+    longer leans in a steady turn.  With the heave road it keeps the heave-road gains and buys part of the roll
+    back, not enough to ship; ``roll_road_bound`` > 0 (a common-mode roll road, left + / right -) makes the ARBs
+    hold the body level over one-sided bumps, into the bump stops
     (benchmarks/results/tune-hinf-ca-heave-road-ff.md).  ``deflection_low_frequency_factor`` L > 1 shapes the
     deflection weight (s + L w_c) / (s + w_c): tuned with the heave road and the feed-forward it reached the lowest
-    objective (5.80) and lost the most manoeuvre roll (same file).
-    ``HinfWeights.gamma_relax`` > 1 returns the central controller at that multiple of the optimal gamma (towards
-    the H2 design of the same plant); on the shipped set, 1.5-10 x moved the tuner's score 8.42 -> 8.46-8.47 and
-    no end of a metric's range by more than 0.02 (benchmarks/weight_trials.py), so the design is held by the
-    plant it is given, not by how close to the optimal gamma it is solved.
+    objective (5.80) and lost the most manoeuvre roll (same file). ``HinfWeights.gamma_relax`` > 1 returns the
+    central controller at that multiple of the optimal gamma (towards the H2 design of the same plant); on the
+    shipped set, 1.5-10 x moved the tuner's score 8.42 -> 8.46-8.47 and no end of a metric's range by more than 0.02
+    (benchmarks/weight_trials.py), so the design is held by the plant it is given, not by how close to the optimal
+    gamma it is solved.
 """
 from __future__ import annotations
 
@@ -63,7 +64,7 @@ from plant.linear_model import DISTURBANCE_NAMES, MEASURED_DISTURBANCE_NAMES, fu
 from plant.params import VehicleParams, ride_parameters
 from plant.signals import MEASUREMENTS, per_corner
 
-from .allocation import ArbRateLimit, BoxQp, allocate, qp_damping
+from .allocation import ArbRateLimit, BoxQp, allocate, arb_lag_share, qp_damping
 from .anti_windup import ArbModelRecovery, anti_windup_model
 from .artifact import DesignArtifact
 from .generalized_plant import CONTROL_INPUTS, MEASURED, HinfWeights, ay_feedforward_gain, generalized_plant
@@ -97,6 +98,7 @@ WEIGHT_NOTES = {
 
 _MEAS_INDEX = [MEASUREMENTS.index(m) for m in MEASURED]   # the 16 the controller reads out of the 20
 _DEFL_INDEX = [MEASUREMENTS.index(m) for m in per_corner("defl_rate")]
+_A_Y_INDEX = MEASUREMENTS.index("a_y")
 
 
 def design_inputs(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeights = WEIGHTS) -> dict:
@@ -180,6 +182,8 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         "reallocate": DEFAULT_REALLOCATE,
         "allocation": weights.allocation,
         "damper_boost": weights.damper_boost,
+        "arb_lag_share": weights.arb_lag_share,
+        "arb_lag_gate": weights.arb_lag_gate,
         "sample_time": sample_time,
     }
     if TUNING is not None and weights == WEIGHTS:
@@ -352,6 +356,8 @@ class HinfCaController:
             M = np.asarray(m["M_alloc"], dtype=float)
             self._qp = BoxQp(M[:4, :4])
             self._arb_correction = np.linalg.solve(M[:4, :4], M[:4, 4:6])
+            self._lag_share = float(artifact.info.get("arb_lag_share", 1.0))
+            self._lag_gate = float(artifact.info.get("arb_lag_gate", 0.0))
         self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
 
     def reset(self) -> None:
@@ -363,6 +369,7 @@ class HinfCaController:
     def step(self, measurements: Sequence[float]) -> list[float]:
         y = np.asarray(measurements, dtype=float)
         v = [float(y[i]) for i in _DEFL_INDEX]
+        a_y = float(y[_A_Y_INDEX])
         if self._anti_windup:
             y = y - self._aw.correction()
         f = self._C @ self._x + self._D @ y
@@ -375,6 +382,8 @@ class HinfCaController:
             # delivered yet (its limited model, f_act) made up by them; ARBs: the saturated request
             gap = np.array(self._aw.f_act) - f[4:6]
             corr = self._arb_correction @ gap
+            if self._lag_share != 1.0:  # the dampers' share s(a_y) of the gap (controllers.allocation.arb_lag_share)
+                corr = arb_lag_share(self._lag_share, self._lag_gate, a_y) * corr
             damper = [c0 * v[p] + g * float(f[p]) - float(corr[p]) for p in range(4)]
             fm = self._f_max
             cmd = qp_damping(damper, v, self._qp, self._c_min, self._c_max, c_nominal=c0) + [

@@ -77,7 +77,7 @@ Allocation (``weights["allocation"]``):
   is the a_y feed-forward's large, slow roll moment, which clipped damper forces cannot hold and chase at the cost
   of heave and pitch (sine with dwell W_k 1.20 -> 1.35 at s = 1.5).  So ``arb_lag_gate`` a_g (optional) fades the
   extra share out with the measured lateral acceleration, s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g)
-  (:func:`arb_lag_share`): gain scheduling on a measured signal, one law for every scenario.
+  (:func:`controllers.allocation.arb_lag_share`): gain scheduling on a measured signal, one law for every scenario.
 
 Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
 log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
@@ -120,6 +120,7 @@ from .allocation import (
     ArbRateLimit,
     BoxQp,
     allocate,
+    arb_lag_share,
     damper_force_box,
     end_stop_damping,
     qp_coefficient,
@@ -577,17 +578,6 @@ class LqrCaController:
             d = self._aa * (target - self._f_hat[i])
             self._f_hat[i] += min(max(d, -self._rate_step), self._rate_step)
         return cmd
-
-
-def arb_lag_share(share: float, gate: float, a_y: float) -> float:
-    """The "qp" allocation's share of the ARB force gap at the measured lateral acceleration ``a_y`` [m/s^2].
-
-    ``share`` s away from cornering, fading linearly to 1 (the Hamiltonian's own share) at ``|a_y| = gate``;
-    ``gate <= 0`` means no fading (s everywhere).
-    """
-    if gate <= 0.0:
-        return share
-    return 1.0 + (share - 1.0) * max(0.0, 1.0 - abs(a_y) / gate)
 
 
 def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> control.StateSpace:

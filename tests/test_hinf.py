@@ -28,7 +28,7 @@ from plant.signals import COMMANDS, MEASUREMENTS
 PERF_OUTPUTS = hinf.WEIGHTS.perf_outputs()  # the shipped (tuned) weight set's performance outputs
 #: the shipped set with every opt-in structure off: the reference of the structure tests below
 PLAIN_WEIGHTS = replace(hinf.WEIGHTS, heave_road_bound=0.0, roll_road_bound=0.0, ay_feedforward=False,
-                        deflection_low_frequency_factor=1.0, gamma_relax=1.0)
+                        deflection_low_frequency_factor=1.0, gamma_relax=1.0, arb_lag_share=1.0, arb_lag_gate=0.0)
 
 
 @pytest.fixture(scope="module")
@@ -177,6 +177,35 @@ def test_qp_commands_are_semi_active_on_random_measurements(artifact, params):
         u = ctrl.step(list(rng.normal(size=len(MEASUREMENTS)) * 0.3))
         assert all(params.damper_c_min <= c <= params.damper_c_max for c in u[:4])
         assert all(abs(f) <= params.arb_force_max for f in u[4:])
+
+
+def _law_commands(law, measurements):
+    return np.array([law.step(m) for m in measurements])
+
+
+def test_arb_lag_share_is_off_by_default_and_scales_only_the_qp_allocation_s_arb_correction(params, artifact):
+    """``arb_lag_share`` s: the dampers make up s times the ARB force gap (through M_dd^-1 M_da), faded to the
+    designed share 1 at |a_y| = ``arb_lag_gate``.  It is a run-time gain: the synthesised controller is the same,
+    and a weight set without it keeps its record (and the shipped design its hash)."""
+    assert "arb_lag_share" not in PLAIN_WEIGHTS.as_dict() and "arb_lag_gate" not in PLAIN_WEIGHTS.as_dict()
+    shared = hinf.design(params, weights=replace(hinf.WEIGHTS, arb_lag_share=1.5, arb_lag_gate=0.2))
+    assert shared.info["arb_lag_share"] == 1.5 and shared.info["arb_lag_gate"] == 0.2
+    assert shared.info["weights"]["arb_lag_share"] == 1.5
+    assert HinfWeights.from_dict(shared.info["weights"]).arb_lag_share == 1.5
+    for key in ("Ak", "Bk", "Ck", "Dk", "M_alloc"):
+        assert np.array_equal(shared.matrices[key], artifact.matrices[key])
+    rng = np.random.default_rng(5)
+    meas = rng.normal(size=(200, len(MEASUREMENTS))) * 0.3
+    iy = MEASUREMENTS.index("a_y")
+    unshared = hinf.HinfCaController(shared, params)
+    unshared._lag_share = 1.0
+    for a_y, same in ((0.0, False), (0.1, False), (-0.1, False), (0.2, True), (-0.5, True)):
+        meas[:, iy] = a_y
+        got = _law_commands(hinf.HinfCaController(shared, params), meas)
+        base = _law_commands(unshared, meas)
+        unshared.reset()
+        assert np.array_equal(got[:, 4:], base[:, 4:])  # the ARB commands are the gain's
+        assert np.array_equal(got, base) == same, a_y
 
 
 def _heave_road_weights(bound: float = 1.5):

@@ -6,7 +6,7 @@ import itertools
 import numpy as np
 import pytest
 
-from controllers import lqr
+from controllers import allocation, lqr
 from controllers.artifact import load_artifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.passive import PassiveController
@@ -234,10 +234,10 @@ def test_the_arb_lag_share_scales_the_qp_allocation_s_arb_correction(params):
 def test_the_arb_lag_gate_fades_the_extra_share_out_with_the_lateral_acceleration(params):
     """s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g): s at a_y = 0, 1 from |a_y| = a_g on, either sign; no gate,
     s everywhere.  A law with the gate at |a_y| beyond it commands what the law of s = 1 does."""
-    assert lqr.arb_lag_share(1.5, 0.2, 0.0) == 1.5
-    assert lqr.arb_lag_share(1.5, 0.2, 0.1) == pytest.approx(1.25)
-    assert lqr.arb_lag_share(1.5, 0.2, -0.1) == pytest.approx(1.25)
-    assert lqr.arb_lag_share(1.5, 0.2, 0.3) == 1.0 and lqr.arb_lag_share(1.5, 0.0, 3.0) == 1.5
+    assert allocation.arb_lag_share(1.5, 0.2, 0.0) == 1.5
+    assert allocation.arb_lag_share(1.5, 0.2, 0.1) == pytest.approx(1.25)
+    assert allocation.arb_lag_share(1.5, 0.2, -0.1) == pytest.approx(1.25)
+    assert allocation.arb_lag_share(1.5, 0.2, 0.3) == 1.0 and allocation.arb_lag_share(1.5, 0.0, 3.0) == 1.5
     shipped = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.0}), params)
     gated = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2}), params)
     assert gated._lag_gate == 0.2

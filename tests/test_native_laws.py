@@ -123,6 +123,28 @@ def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(t
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_generated_hinf_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
+    """The shipped H-inf + CA weights ("qp" allocation) with the ARB-lag share and its a_y gate, on the class C
+    road's measurements with a_y swept through the gate: the C law equals the Python law, and the share acts."""
+    from controllers import hinf
+
+    p = load_params()
+    art = hinf.design(p, weights=hinf.weights_with({"arb_lag_share": 1.5, "arb_lag_gate": 0.2}))
+    exe = _compiled_law("hinf-ca", p, art, tmp_path)
+    run = simulate_closed_loop(hinf.HinfCaController(art, p), ev.scenario_of("iso8608-c-60"), p, stop_time=1.5)
+    meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
+    meas[:, MEASUREMENTS.index("a_y")] = 0.5 * np.sin(np.linspace(0.0, 6.0 * np.pi, len(meas)))
+    python_law = hinf.HinfCaController(art, p)
+    expected = np.array([python_law.step(m) for m in meas])
+    got = _c_commands(exe, meas, p)
+    scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
+    assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12
+    unshared = hinf.HinfCaController(art, p)
+    unshared._lag_share = 1.0
+    assert not np.array_equal(expected, np.array([unshared.step(m) for m in meas]))  # the share acts
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_generated_lpv_law_gives_the_python_commands_beyond_the_scheduling_box(tmp_path):
     """The shipped LPV-H-inf design on the ramp, whose drop drives the deflection velocities past rho_max: the C
     law's out-of-box branch (c = c^0 + c_u rho_max / |v|) agrees with the Python law (the FMU equivalence test's

@@ -182,7 +182,7 @@ static void advance_actuators(LawState *s, const double requested[2], const doub
 """
 
 
-#: the "qp" allocation's share of the ARB force gap, faded out with |a_y| (controllers.lqr.arb_lag_share)
+#: the "qp" allocation's share of the ARB force gap, faded out with |a_y| (controllers.allocation.arb_lag_share)
 _SHARE_LINES = r"""        {
             double share = LAG_SHARE;
             if (LAG_GATE > 0.0) {
@@ -382,9 +382,13 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n"
               + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
               + arb_rate_limit(law._arb_limit))
+    shared = qp and law._lag_share != 1.0
     if qp:
         consts += (_qp_constants(law._qp)
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
+    if shared:
+        consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
+                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none"))
     fields = [f"double x[{n}]; /* controller state (NK) */", ARB_RATE_FIELD]
     if aw:
         consts += anti_windup_constants(law._aw)
@@ -427,7 +431,8 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
         gap[0] = s->f_act[0] - forces[4];
         gap[1] = s->f_act[1] - forces[5];
         mat_vec(4, 2, &ARB_CORR[0][0], gap, corr);
-        for (p = 0; p < 4; p++) damper[p] = lim->c_nominal * v[p] + """ + gf + r""" - corr[p];
+""" + (_SHARE_LINES if shared else "") + r"""        for (p = 0; p < 4; p++)
+            damper[p] = lim->c_nominal * v[p] + """ + gf + r""" - corr[p];
         qp_damping(damper, v, lim, u);
         u[4] = clip(forces[4], -lim->f_max, lim->f_max);
         u[5] = clip(forces[5], -lim->f_max, lim->f_max);
