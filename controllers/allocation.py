@@ -295,17 +295,18 @@ def qp_coefficient(force: float, defl_rate: float, lo: float, hi: float, c_min: 
     return coefficient_for_force(force, defl_rate, c_min, c_max, c_nominal, eps)
 
 
-def arb_lag_share(share: float, gate: float, a_y: float) -> float:
+def arb_lag_share(share: float, gate: float, a_y: float, cornering: float = 1.0) -> float:
     """The "qp" allocations' share of the ARB force gap at the measured lateral acceleration ``a_y`` [m/s^2].
 
     Used by LQR + CA (the gap through R~_dd^-1 R~_da) and H-inf + CA (through M_dd^-1 M_da).
 
-    ``share`` s away from cornering, fading linearly to 1 (the Hamiltonian's own share) at ``|a_y| = gate``;
-    ``gate <= 0`` means no fading (s everywhere).
+    ``share`` s away from cornering, fading linearly to ``cornering`` (default 1, the design's own share) at
+    ``|a_y| = gate``: s(a_y) = s_c + (s - s_c) max(0, 1 - |a_y| / a_g).  ``gate <= 0`` means no fading (s
+    everywhere).
     """
     if gate <= 0.0:
         return share
-    return 1.0 + (share - 1.0) * max(0.0, 1.0 - abs(a_y) / gate)
+    return cornering + (share - cornering) * max(0.0, 1.0 - abs(a_y) / gate)
 
 
 def end_stop_damping(c: Sequence[float], deflection: Sequence[float], defl_rate: Sequence[float], c_max: float,

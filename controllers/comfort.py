@@ -73,6 +73,10 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     ``"heave-road+feedforward"`` does both (``benchmarks/results/tune-hinf-ca-heave-road-ff.md``), and
     ``"heave-road+roll-road+feedforward"`` adds the common-mode roll road (left +, right -) and its size;
     ``"heave-road+feedforward+deflection-lf"`` adds the deflection weight's low-frequency factor (corner 1 Hz).
+    ``"arb-lag-share"`` adds the "qp" allocation's ARB-lag share on the road, the |a_y| gate and the share beyond
+    it (:func:`controllers.allocation.arb_lag_share`), starting at the by-hand trials' 1, 0.2 m/s^2 and 0.03
+    (``benchmarks/results/hinf-arb-lag-share.md``: the dampers making up the ARB gap in a turn is what costs the
+    sine with dwell its W_k).
     """
     from . import hinf
 
@@ -109,13 +113,18 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     if "deflection-lf" in parts:  # (s + L w_c) / (s + w_c): a bump's slow travel weighed L times the ride band's
         params.insert(6, TunedParameter("deflection low-frequency factor", ("deflection_low_frequency_factor",),
                                         0.0, 1.3, lg(3.0)))
+    if "arb-lag-share" in parts:  # the dampers' share of the ARB force gap, on the road and beyond the a_y gate
+        w.update(arb_lag_share=1.0, arb_lag_gate=0.2, arb_lag_cornering=0.03)
+        params += [TunedParameter("ARB lag share", ("arb_lag_share",), lg(0.25), lg(3.0), 0.0),
+                   TunedParameter("ARB lag gate", ("arb_lag_gate",), lg(0.05), lg(5.0), lg(0.2)),
+                   TunedParameter("ARB lag cornering share", ("arb_lag_cornering",), -2.0, lg(2.0), lg(0.03))]
     return w, params
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
 LQR_MODELS = ("thesis", "arb-command", "arb-lag-share")
 HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
-               "heave-road+feedforward+deflection-lf")
+               "heave-road+feedforward+deflection-lf", "arb-lag-share")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}

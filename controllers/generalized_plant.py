@@ -139,10 +139,11 @@ class HinfWeights:
     alloc_pitch: float = 1.0
     alloc_reg: float = 0.05
     damper_boost: float = 1.0
-    # the "qp" allocation's share s of the ARB force gap the dampers make up, faded to 1 at |a_y| = arb_lag_gate
-    # [m/s^2] (controllers.allocation.arb_lag_share; gate <= 0: no fading); s = 1: M_dd^-1 M_da as designed
+    # the "qp" allocation's share s of the ARB force gap the dampers make up, faded to arb_lag_cornering at
+    # |a_y| = arb_lag_gate [m/s^2] (controllers.allocation.arb_lag_share; gate <= 0: s everywhere); 1: M_dd^-1 M_da
     arb_lag_share: float = 1.0
     arb_lag_gate: float = 0.0
+    arb_lag_cornering: float = 1.0
     # static a_y feed-forward on the ARB commands (module docstring); False: none
     ay_feedforward: bool = False
     # synthesis: the central (minimum-entropy) controller at gamma = gamma_relax * the smallest certified gamma;
@@ -164,8 +165,8 @@ class HinfWeights:
             del d["deflection_low_frequency_factor"], d["deflection_corner_hz"]
         if not self.ay_feedforward:
             del d["ay_feedforward"]
-        if self.arb_lag_share == 1.0:
-            del d["arb_lag_share"], d["arb_lag_gate"]
+        if self.arb_lag_share == 1.0 and self.arb_lag_cornering == 1.0:
+            del d["arb_lag_share"], d["arb_lag_gate"], d["arb_lag_cornering"]
         return d
 
     def exogenous(self) -> list[str]:

@@ -184,6 +184,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         "damper_boost": weights.damper_boost,
         "arb_lag_share": weights.arb_lag_share,
         "arb_lag_gate": weights.arb_lag_gate,
+        "arb_lag_cornering": weights.arb_lag_cornering,
         "sample_time": sample_time,
     }
     if TUNING is not None and weights == WEIGHTS:
@@ -358,6 +359,7 @@ class HinfCaController:
             self._arb_correction = np.linalg.solve(M[:4, :4], M[:4, 4:6])
             self._lag_share = float(artifact.info.get("arb_lag_share", 1.0))
             self._lag_gate = float(artifact.info.get("arb_lag_gate", 0.0))
+            self._lag_cornering = float(artifact.info.get("arb_lag_cornering", 1.0))
         self._arb_limit = ArbRateLimit(params.arb_force_rate_max, sample_time)
 
     def reset(self) -> None:
@@ -382,8 +384,8 @@ class HinfCaController:
             # delivered yet (its limited model, f_act) made up by them; ARBs: the saturated request
             gap = np.array(self._aw.f_act) - f[4:6]
             corr = self._arb_correction @ gap
-            if self._lag_share != 1.0:  # the dampers' share s(a_y) of the gap (controllers.allocation.arb_lag_share)
-                corr = arb_lag_share(self._lag_share, self._lag_gate, a_y) * corr
+            if self._lag_share != 1.0 or self._lag_cornering != 1.0:  # the dampers' share s(a_y) of the gap
+                corr = arb_lag_share(self._lag_share, self._lag_gate, a_y, self._lag_cornering) * corr
             damper = [c0 * v[p] + g * float(f[p]) - float(corr[p]) for p in range(4)]
             fm = self._f_max
             cmd = qp_damping(damper, v, self._qp, self._c_min, self._c_max, c_nominal=c0) + [

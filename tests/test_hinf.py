@@ -28,7 +28,8 @@ from plant.signals import COMMANDS, MEASUREMENTS
 PERF_OUTPUTS = hinf.WEIGHTS.perf_outputs()  # the shipped (tuned) weight set's performance outputs
 #: the shipped set with every opt-in structure off: the reference of the structure tests below
 PLAIN_WEIGHTS = replace(hinf.WEIGHTS, heave_road_bound=0.0, roll_road_bound=0.0, ay_feedforward=False,
-                        deflection_low_frequency_factor=1.0, gamma_relax=1.0, arb_lag_share=1.0, arb_lag_gate=0.0)
+                        deflection_low_frequency_factor=1.0, gamma_relax=1.0, arb_lag_share=1.0, arb_lag_gate=0.0,
+                        arb_lag_cornering=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -185,11 +186,14 @@ def _law_commands(law, measurements):
 
 def test_arb_lag_share_is_off_by_default_and_scales_only_the_qp_allocation_s_arb_correction(params, artifact):
     """``arb_lag_share`` s: the dampers make up s times the ARB force gap (through M_dd^-1 M_da), faded to the
-    designed share 1 at |a_y| = ``arb_lag_gate``.  It is a run-time gain: the synthesised controller is the same,
-    and a weight set without it keeps its record (and the shipped design its hash)."""
-    assert "arb_lag_share" not in PLAIN_WEIGHTS.as_dict() and "arb_lag_gate" not in PLAIN_WEIGHTS.as_dict()
+    cornering share (default the designed 1) at |a_y| = ``arb_lag_gate``.  It is a run-time gain: the synthesised
+    controller is the same, and a weight set without it keeps its record (and the shipped design its hash)."""
+    plain = PLAIN_WEIGHTS.as_dict()
+    assert not {"arb_lag_share", "arb_lag_gate", "arb_lag_cornering"} & set(plain)
+    assert "arb_lag_cornering" in replace(PLAIN_WEIGHTS, arb_lag_cornering=0.5).as_dict()
     shared = hinf.design(params, weights=replace(hinf.WEIGHTS, arb_lag_share=1.5, arb_lag_gate=0.2))
     assert shared.info["arb_lag_share"] == 1.5 and shared.info["arb_lag_gate"] == 0.2
+    assert shared.info["arb_lag_cornering"] == 1.0
     assert shared.info["weights"]["arb_lag_share"] == 1.5
     assert HinfWeights.from_dict(shared.info["weights"]).arb_lag_share == 1.5
     for key in ("Ak", "Bk", "Ck", "Dk", "M_alloc"):
@@ -206,6 +210,10 @@ def test_arb_lag_share_is_off_by_default_and_scales_only_the_qp_allocation_s_arb
         unshared.reset()
         assert np.array_equal(got[:, 4:], base[:, 4:])  # the ARB commands are the gain's
         assert np.array_equal(got, base) == same, a_y
+    cornering = hinf.HinfCaController(shared, params)
+    cornering._lag_cornering = 0.25  # beyond the gate the dampers make up a quarter of the gap
+    got = _law_commands(cornering, meas)
+    assert np.array_equal(got[:, 4:], base[:, 4:]) and not np.array_equal(got, base)
 
 
 def _heave_road_weights(bound: float = 1.5):

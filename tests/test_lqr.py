@@ -238,6 +238,9 @@ def test_the_arb_lag_gate_fades_the_extra_share_out_with_the_lateral_acceleratio
     assert allocation.arb_lag_share(1.5, 0.2, 0.1) == pytest.approx(1.25)
     assert allocation.arb_lag_share(1.5, 0.2, -0.1) == pytest.approx(1.25)
     assert allocation.arb_lag_share(1.5, 0.2, 0.3) == 1.0 and allocation.arb_lag_share(1.5, 0.0, 3.0) == 1.5
+    # a cornering share other than 1 (H-inf + CA's option): the fade ends there
+    assert allocation.arb_lag_share(1.0, 0.2, 0.1, cornering=0.25) == pytest.approx(0.625)
+    assert allocation.arb_lag_share(1.0, 0.2, -0.4, cornering=0.25) == 0.25
     shipped = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.0}), params)
     gated = lqr.LqrCaController(lqr.design(params, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2}), params)
     assert gated._lag_gate == 0.2

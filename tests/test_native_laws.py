@@ -124,12 +124,14 @@ def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(t
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_generated_hinf_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
-    """The shipped H-inf + CA weights ("qp" allocation) with the ARB-lag share and its a_y gate, on the class C
-    road's measurements with a_y swept through the gate: the C law equals the Python law, and the share acts."""
+    """The shipped H-inf + CA weights ("qp" allocation) with the ARB-lag share, its a_y gate and a cornering share,
+    on the class C road's measurements with a_y swept through the gate: the C law equals the Python law, and the
+    share acts."""
     from controllers import hinf
 
     p = load_params()
-    art = hinf.design(p, weights=hinf.weights_with({"arb_lag_share": 1.5, "arb_lag_gate": 0.2}))
+    art = hinf.design(p, weights=hinf.weights_with({"arb_lag_share": 1.5, "arb_lag_gate": 0.2,
+                                                    "arb_lag_cornering": 0.25}))
     exe = _compiled_law("hinf-ca", p, art, tmp_path)
     run = simulate_closed_loop(hinf.HinfCaController(art, p), ev.scenario_of("iso8608-c-60"), p, stop_time=1.5)
     meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
@@ -140,7 +142,7 @@ def test_generated_hinf_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_d
     scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
     assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12
     unshared = hinf.HinfCaController(art, p)
-    unshared._lag_share = 1.0
+    unshared._lag_share = unshared._lag_cornering = 1.0
     assert not np.array_equal(expected, np.array([unshared.step(m) for m in meas]))  # the share acts
 
 

@@ -93,6 +93,7 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     art = load_artifact(out / "lqr-ca-tuned.npz")
     assert art.info["tuning"]["chosen"]["weights"] == record["best"]["weights"]
     assert record["loss_weight"] == 0.25 and art.info["tuning"]["loss_weight"] == 0.25
+    assert record["design_model"] == "arb-lag-share" and art.info["tuning"]["design_model"] == "arb-lag-share"
     scored = [c["breakdown"] for c in candidates if "ratios" in c["breakdown"]]
     assert scored
     for b in scored:  # two-bumps: W_k vertical and W_e roll are the counted pairs
@@ -219,6 +220,27 @@ def test_the_arb_lag_share_problem_adds_the_share_and_its_gate_to_the_lqr_proble
     weights = share.spec([p.start for p in share.parameters])["weights"]
     assert weights["arb_lag_share"] == pytest.approx(1.5) and weights["arb_lag_gate"] == pytest.approx(0.2)
     assert share.fingerprint() != thesis.fingerprint()
+
+
+def test_a_warm_start_takes_the_design_model_its_record_names(tmp_path):
+    """A record names the design model it was tuned on; ``--start`` without ``--design-model`` searches that
+    model, and a record from before the field, or naming a model the controller does not have, names none."""
+    from cosim.study.tune import recorded_design_model
+
+    record = json.loads((ROOT / "controllers" / "tuned" / "lqr-ca.json").read_text())
+    assert recorded_design_model(ROOT / "controllers" / "tuned" / "lqr-ca.json", "lqr-ca") is None  # before it
+    named = tmp_path / "named.json"
+    named.write_text(json.dumps({**record, "design_model": "arb-lag-share"}))
+    assert recorded_design_model(named, "lqr-ca") == "arb-lag-share"
+    assert recorded_design_model(named, "hinf-ca") is None
+    assert recorded_design_model(tmp_path / "missing.json", "lqr-ca") is None
+    out = tmp_path / "warm"
+    done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--start", str(named), "--budget", "2",
+                 "--popsize", "2", "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    tuned = json.loads((out / RECORD_NAME).read_text())
+    assert tuned["design_model"] == "arb-lag-share"
+    assert [p["name"] for p in tuned["parameters"]][-2:] == ["ARB lag share", "ARB lag gate"]
 
 
 def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():

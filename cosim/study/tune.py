@@ -118,12 +118,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "(default 0.25)")
     p.add_argument("--seed", type=int, default=1, help="CMA-ES seed (default 1)")
     p.add_argument("--design-model", default=None, choices=sorted({m for ms in DESIGN_MODELS.values() for m in ms}),
-                   help="the design model searched (default thesis); lqr-ca: arb-command adds the ARB command-rate "
-                        "weight, arb-lag-share the allocation's share of the ARB lag; hinf-ca: parts joined by '+' "
-                        "(controllers.comfort.HINF_MODELS): heave-road adds a "
-                        "common-mode heave road and its size, roll-road a roll road and its size, feedforward the "
-                        "static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
-                        "low-frequency factor")
+                   help="the design model searched (default: the one the --start record names, else thesis); "
+                        "lqr-ca: arb-command adds the ARB command-rate weight, arb-lag-share the allocation's share "
+                        "of the ARB lag; hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road "
+                        "adds a common-mode heave road and its size, roll-road a roll road and its size, feedforward "
+                        "the static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
+                        "low-frequency factor, arb-lag-share the allocation's share of the ARB lag")
     p.add_argument("--loss-weight", type=float, default=None, metavar="W",
                    help="objective score per W_k vertical / W_e roll pair above the best baseline (default 0.02, "
                         "the weight of the shipped searches; 0.25 keeps a search from trading wins for a lower "
@@ -184,6 +184,21 @@ def warm_start(problem, record: str | Path):
     return problem
 
 
+def recorded_design_model(record: str | Path, controller: str) -> str | None:
+    """The design model a tuning ``record`` names (records from before the field: None).
+
+    An unreadable record, or a model ``controller`` does not have, gives None here; :func:`warm_start` and the
+    option checks then report it.
+    """
+    from controllers.comfort import DESIGN_MODELS
+
+    try:
+        model = json.loads(Path(record).read_text(encoding="utf-8")).get("design_model")
+    except (OSError, ValueError, AttributeError):
+        return None
+    return model if model in DESIGN_MODELS.get(controller, ()) else None
+
+
 def _progress(total: int, initial: int):
     from tqdm import tqdm
 
@@ -220,7 +235,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     design_model
         The design model of the problem, one of ``controllers.comfort.DESIGN_MODELS[controller]``: ``"thesis"``
         (default), ``"arb-command"`` for ``lqr-ca`` (:func:`controllers.comfort.lqr_problem_parts`) or
-        ``"heave-road"`` for ``hinf-ca`` (:func:`controllers.comfort.hinf_problem_parts`).
+        ``"heave-road"`` for ``hinf-ca`` (:func:`controllers.comfort.hinf_problem_parts`).  Default with
+        ``start``: the model the record names (:func:`recorded_design_model`), else ``"thesis"``.  The record
+        written names it.
     method
         ``"cma"`` (:func:`controllers.tuning.tune`) or ``"compass"`` (:func:`controllers.compass.compass_search`,
         from the start point).
@@ -280,7 +297,10 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
             raise ConfigurationError(f"{state_file}: not a tuning state ({exc}); remove it or use another --out") \
                 from None
     log = log or (lambda line: print(line, file=sys.stderr, flush=True))
-    options = {"model": design_model} if design_model is not None else {}
+    if design_model is None and start is not None:  # a record names the design model it was tuned on
+        design_model = recorded_design_model(start, controller)
+    design_model = design_model or comfort.DESIGN_MODELS[controller][0]
+    options = {"model": design_model}
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, **options)
     origin = None
@@ -335,6 +355,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
             record = tuning.tune(problem, evaluate=counted, budget=budget, popsize=popsize, sigma0=sigma0,
                                  seed=seed, state_file=state_file, log=to_bar)
     summary = tuning.summary(record)
+    summary["design_model"] = design_model
     if origin is not None:  # the total cost of a warm-started tuning is the sum of both runs'
         summary["warm_start"] = origin
     write_text_atomic(out / RECORD_NAME, json.dumps(summary, indent=1, default=float) + "\n")

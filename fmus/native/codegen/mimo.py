@@ -182,13 +182,14 @@ static void advance_actuators(LawState *s, const double requested[2], const doub
 """
 
 
-#: the "qp" allocation's share of the ARB force gap, faded out with |a_y| (controllers.allocation.arb_lag_share)
+#: the "qp" allocation's share of the ARB force gap, faded to the cornering share with |a_y|
+#: (controllers.allocation.arb_lag_share)
 _SHARE_LINES = r"""        {
             double share = LAG_SHARE;
             if (LAG_GATE > 0.0) {
                 const double ay = y[Y_A_Y] < 0.0 ? -y[Y_A_Y] : y[Y_A_Y];
                 const double fade = 1.0 - ay / LAG_GATE;
-                share = 1.0 + (LAG_SHARE - 1.0) * (fade > 0.0 ? fade : 0.0);
+                share = LAG_CORNER + (LAG_SHARE - LAG_CORNER) * (fade > 0.0 ? fade : 0.0);
             }
             for (p = 0; p < 4; p++) corr[p] *= share;
         }
@@ -234,7 +235,8 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                              "or K_da when the ARB force is a state (arb-command)"))
     if shared:
         consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
-                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none"))
+                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none")
+                   + c_scalar("LAG_CORNER", 1.0, "the share beyond the gate: the design's own"))
     guard = law._end_margin > 0.0
     if guard:
         consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
@@ -382,13 +384,15 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n"
               + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
               + arb_rate_limit(law._arb_limit))
-    shared = qp and law._lag_share != 1.0
+    shared = qp and (law._lag_share != 1.0 or law._lag_cornering != 1.0)
     if qp:
         consts += (_qp_constants(law._qp)
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
     if shared:
         consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
-                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none"))
+                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to the cornering "
+                              "share; <= 0 none")
+                   + c_scalar("LAG_CORNER", law._lag_cornering, "the share beyond the gate (arb_lag_cornering)"))
     fields = [f"double x[{n}]; /* controller state (NK) */", ARB_RATE_FIELD]
     if aw:
         consts += anti_windup_constants(law._aw)
