@@ -78,6 +78,7 @@ Allocation (``weights["allocation"]``):
   of heave and pitch (sine with dwell W_k 1.20 -> 1.35 at s = 1.5).  So ``arb_lag_gate`` a_g (optional) fades the
   extra share out with the measured lateral acceleration, s(a_y) = 1 + (s - 1) max(0, 1 - |a_y| / a_g)
   (:func:`controllers.allocation.arb_lag_share`): gain scheduling on a measured signal, one law for every scenario.
+  ``arb_lag_cornering`` s_c (optional, absent = 1) is the share the fade ends at.
 
 Tuned weight set (issue 11, ``controllers/tuned/lqr-ca.json``, ``benchmarks/tune_comfort.py``): CMA-ES over 12
 log-scaled scalars (ISO W_k / W_e roll / W_e pitch weights, Q2 roll, roll rate, heave rate, pitch rate, suspension
@@ -163,12 +164,13 @@ THESIS_WEIGHTS: dict = {
     # the "qp" allocation's share of the ARB force gap and the |a_y| that fades it out: the Hamiltonian's own
     # share, no fading (stated here so that a full weight set given as overrides, like this one, sets them)
     "arb_lag_share": 1.0, "arb_lag_gate": 0.0,
+    # optional "arb_lag_cornering": the share beyond the a_y gate (absent = 1, the Hamiltonian's own)
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
 #: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m",)
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_cornering")
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
@@ -410,7 +412,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         "n_filter_states": nf,
         "allocation": w["allocation"],
         "damper_boost": float(w["damper_boost"]),
-        **({k: float(w[k]) for k in ("arb_lag_share", "arb_lag_gate") if k in w}),
+        **({k: float(w[k]) for k in ("arb_lag_share", "arb_lag_gate", "arb_lag_cornering") if k in w}),
         "synthesis_time_s": elapsed,
         "closed_loop_poles_design": [complex(e) for e in E],
         "max_real_pole_design": float(np.max(E.real)),
@@ -493,6 +495,7 @@ class LqrCaController:
                                     else np.linalg.solve(Rt[:4, :4], Rt[:4, 4:6]))
             self._lag_share = float(info.get("arb_lag_share", 1.0))
             self._lag_gate = float(info.get("arb_lag_gate", 0.0))
+            self._lag_cornering = float(info.get("arb_lag_cornering", 1.0))
         if self._allocation == "qp-joint":
             self._metric6 = BoxQp(np.asarray(m["Rt"], dtype=float))
         p = params
@@ -547,7 +550,8 @@ class LqrCaController:
         # g u_d, and the deviation from c^0 zdef' handed to the allocation (read by benchmarks' tracers)
         self.gain_request = self.damper_request = ud
         if self._allocation == "qp":
-            share = arb_lag_share(self._lag_share, self._lag_gate, float(wm[1])) if self._lag_share != 1.0 else 1.0
+            share = (arb_lag_share(self._lag_share, self._lag_gate, float(wm[1]), self._lag_cornering)
+                     if self._lag_share != 1.0 or self._lag_cornering != 1.0 else 1.0)
             ud = ud - share * (self._arb_correction @ (self._f_hat - arb_assumed))
             self.damper_request = ud
             f_des = self._c0 * v + ud

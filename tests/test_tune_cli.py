@@ -263,6 +263,22 @@ def test_the_heave_road_problem_adds_its_size_to_the_hinf_problem():
         comfort.problem("lqr-ca", {}, ["two-bumps"], model="heave-road")
 
 
+def test_the_hinf_arb_lag_share_problem_adds_the_road_share_its_gate_and_the_cornering_share():
+    """``--design-model arb-lag-share`` for H-inf + CA: the eleven scalars plus the allocation's share of the ARB
+    gap on the road (start 1), the |a_y| gate (0.2 m/s^2) and the share beyond it (0.03); the plant is the same."""
+    from controllers import comfort, hinf
+
+    thesis = comfort.problem("hinf-ca", {}, ["two-bumps"])
+    share = comfort.problem("hinf-ca", {}, ["two-bumps"], model="arb-lag-share")
+    assert [p.name for p in share.parameters] == [p.name for p in thesis.parameters] + [
+        "ARB lag share", "ARB lag gate", "ARB lag cornering share"]
+    w = hinf.weights_with(share.spec([p.start for p in share.parameters])["weights"])
+    assert (w.arb_lag_share, w.arb_lag_gate, w.arb_lag_cornering) == pytest.approx((1.0, 0.2, 0.03))
+    w_thesis = hinf.weights_with(thesis.spec([p.start for p in thesis.parameters])["weights"])
+    assert w_thesis.arb_lag_cornering == 1.0 and w.exogenous() == w_thesis.exogenous()
+    assert share.fingerprint() != thesis.fingerprint()
+
+
 def test_the_feedforward_models_turn_on_the_a_y_feed_forward():
     """``--design-model feedforward`` keeps the eleven scalars with the a_y feed-forward on; with
     ``heave-road+feedforward`` the heave road's size joins them and the damper effort size starts at 1000 N."""

@@ -228,7 +228,7 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("CA", law._Ca, "body accelerations of the design model: a = Ca x + Da F + Dma w_m")
                    + c_array("DA", law._Da, "Da (the six actuator force deviations)")
                    + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
-    shared = qp and law._lag_share != 1.0
+    shared = qp and (law._lag_share != 1.0 or law._lag_cornering != 1.0)
     if qp:
         consts += (_qp_constants(law._metric)
                    + c_array("ARB_CORR", law._arb_correction, "dampers make up the ARB force gap: R~_dd^-1 R~_da, "
@@ -236,7 +236,7 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     if shared:
         consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
                    + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none")
-                   + c_scalar("LAG_CORNER", 1.0, "the share beyond the gate: the design's own"))
+                   + c_scalar("LAG_CORNER", law._lag_cornering, "the share beyond the gate (arb_lag_cornering)"))
     guard = law._end_margin > 0.0
     if guard:
         consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
