@@ -232,7 +232,10 @@ def test_a_warm_start_takes_the_design_model_its_record_names(tmp_path):
     named = tmp_path / "named.json"
     named.write_text(json.dumps({**record, "design_model": "arb-lag-share"}))
     assert recorded_design_model(named, "lqr-ca") == "arb-lag-share"
-    assert recorded_design_model(named, "hinf-ca") is None
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({**record, "design_model": "arb-command"}))
+    assert recorded_design_model(other, "lqr-ca") == "arb-command"
+    assert recorded_design_model(other, "hinf-ca") is None  # not one of H-inf + CA's models
     assert recorded_design_model(tmp_path / "missing.json", "lqr-ca") is None
     out = tmp_path / "warm"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--start", str(named), "--budget", "2",
