@@ -102,45 +102,42 @@ def test_generated_law_gives_the_python_commands(case, tmp_path):
         assert np.all((got[:, :4] >= p.damper_c_min) & (got[:, :4] <= p.damper_c_max))
 
 
-@pytest.mark.skipif(CC is None, reason="no C compiler")
-def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
-    """The default LQR weights with the "qp" allocation's ARB-lag share and its a_y gate: the class C road's
-    measurements with a_y swept through the gate (0 to 2.5 a_g, both signs), so that the share is full, fading
-    and back at 1 in one sequence."""
-    p = load_params()
-    art = lqr.design(p, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2})
-    exe = _compiled_law("lqr-ca", p, art, tmp_path)
-    run = simulate_closed_loop(lqr.LqrCaController(art, p), ev.scenario_of("iso8608-c-60"), p, stop_time=1.5)
+def _swept_a_y_commands(controller: str, law_class, art, p, tmp_path) -> np.ndarray:
+    """The class C road's measurements with a_y swept through the ARB-lag gate (0 to 2.5 x 0.2 m/s^2, both signs,
+    so that the share is full, fading and at its cornering value in one sequence): the C law's commands asserted
+    equal to the Python law's; returns the Python law's commands and the measurements."""
+    exe = _compiled_law(controller, p, art, tmp_path)
+    run = simulate_closed_loop(law_class(art, p), ev.scenario_of("iso8608-c-60"), p, stop_time=1.5)
     meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
     meas[:, MEASUREMENTS.index("a_y")] = 0.5 * np.sin(np.linspace(0.0, 6.0 * np.pi, len(meas)))
-    python_law = lqr.LqrCaController(art, p)
+    python_law = law_class(art, p)
     expected = np.array([python_law.step(m) for m in meas])
     got = _c_commands(exe, meas, p)
     scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
     assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12
+    return expected, meas
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_generated_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
+    """The default LQR weights with the "qp" allocation's ARB-lag share and its a_y gate."""
+    p = load_params()
+    art = lqr.design(p, weights={"arb_lag_share": 1.5, "arb_lag_gate": 0.2})
+    expected, meas = _swept_a_y_commands("lqr-ca", lqr.LqrCaController, art, p, tmp_path)
     unshared = lqr.LqrCaController(lqr.design(p, weights={"arb_lag_share": 1.0}), p)
     assert not np.array_equal(expected, np.array([unshared.step(m) for m in meas]))  # the share acts
 
 
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_generated_hinf_law_fades_the_arb_lag_share_with_a_y_as_the_python_law_does(tmp_path):
-    """The shipped H-inf + CA weights ("qp" allocation) with the ARB-lag share, its a_y gate and a cornering share,
-    on the class C road's measurements with a_y swept through the gate: the C law equals the Python law, and the
-    share acts."""
+    """The shipped H-inf + CA weights ("qp" allocation) with the ARB-lag share, its a_y gate and a cornering
+    share."""
     from controllers import hinf
 
     p = load_params()
     art = hinf.design(p, weights=hinf.weights_with({"arb_lag_share": 1.5, "arb_lag_gate": 0.2,
                                                     "arb_lag_cornering": 0.25}))
-    exe = _compiled_law("hinf-ca", p, art, tmp_path)
-    run = simulate_closed_loop(hinf.HinfCaController(art, p), ev.scenario_of("iso8608-c-60"), p, stop_time=1.5)
-    meas = np.column_stack([run[MEASURED_ACCELERATIONS.get(n, n)] for n in MEASUREMENTS])
-    meas[:, MEASUREMENTS.index("a_y")] = 0.5 * np.sin(np.linspace(0.0, 6.0 * np.pi, len(meas)))
-    python_law = hinf.HinfCaController(art, p)
-    expected = np.array([python_law.step(m) for m in meas])
-    got = _c_commands(exe, meas, p)
-    scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
-    assert float(np.max(np.abs(got - expected) / scale)) <= 1e-12
+    expected, meas = _swept_a_y_commands("hinf-ca", hinf.HinfCaController, art, p, tmp_path)
     unshared = hinf.HinfCaController(art, p)
     unshared._lag_share = unshared._lag_cornering = 1.0
     assert not np.array_equal(expected, np.array([unshared.step(m) for m in meas]))  # the share acts
