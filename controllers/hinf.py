@@ -26,8 +26,10 @@ ISO comfort (issue 11)
     acceleration.  ``allocation = "qp"``: the four damper forces closest to the request in the body-acceleration
     metric G^T diag(alloc) G + reg I (``allocation_metric``), with the ARB force the limited actuator has not
     delivered yet (the anti-windup model's f_act) made up by the dampers; ``damper_boost`` scales the damper
-    request, ``arb_lag_share`` s (with its a_y gate ``arb_lag_gate``) the made-up share, as in LQR + CA
-    (:func:`controllers.allocation.arb_lag_share`).  The shipped weights are the CMA-ES choice of
+    request, ``arb_lag_share`` s (with its a_y gate ``arb_lag_gate`` and ``arb_lag_cornering``, the share beyond
+    the gate) the made-up share, as in LQR + CA (:func:`controllers.allocation.arb_lag_share`); a cornering share
+    near 0 buys the turns' W_k and pitch with their roll, searched and not shipped
+    (benchmarks/results/hinf-arb-lag-share.md).  The shipped weights are the CMA-ES choice of
     ``benchmarks/tune_comfort.py`` (controllers/tuned/hinf-ca.json; 11 log-scaled scalars, 100 evaluations of the
     ten built-ins, 49.5 min on the loaded 2-core machine): it raises the roll performance a lot (two-bumps W_e roll
     0.39 of the best baseline, ISO roads 0.82-1.12) but not the vertical one (W_k 1.36-1.50 of the best baseline on
