@@ -373,7 +373,6 @@ class HinfCaController:
     def step(self, measurements: Sequence[float]) -> list[float]:
         y = np.asarray(measurements, dtype=float)
         v = [float(y[i]) for i in _DEFL_INDEX]
-        a_y = float(y[_A_Y_INDEX])
         if self._anti_windup:
             y = y - self._aw.correction()
         f = self._C @ self._x + self._D @ y
@@ -386,8 +385,8 @@ class HinfCaController:
             # delivered yet (its limited model, f_act) made up by them; ARBs: the saturated request
             gap = np.array(self._aw.f_act) - f[4:6]
             corr = self._arb_correction @ gap
-            if self._lag_share != 1.0 or self._lag_cornering != 1.0:  # the dampers' share s(a_y) of the gap
-                corr = arb_lag_share(self._lag_share, self._lag_gate, a_y, self._lag_cornering) * corr
+            # the dampers' share s(a_y) of the gap (1 unless the weights set the ARB-lag share)
+            corr *= arb_lag_share(self._lag_share, self._lag_gate, float(measurements[_A_Y_INDEX]), self._lag_cornering)
             damper = [c0 * v[p] + g * float(f[p]) - float(corr[p]) for p in range(4)]
             fm = self._f_max
             cmd = qp_damping(damper, v, self._qp, self._c_min, self._c_max, c_nominal=c0) + [

@@ -550,8 +550,7 @@ class LqrCaController:
         # g u_d, and the deviation from c^0 zdef' handed to the allocation (read by benchmarks' tracers)
         self.gain_request = self.damper_request = ud
         if self._allocation == "qp":
-            share = (arb_lag_share(self._lag_share, self._lag_gate, float(wm[1]), self._lag_cornering)
-                     if self._lag_share != 1.0 or self._lag_cornering != 1.0 else 1.0)
+            share = arb_lag_share(self._lag_share, self._lag_gate, float(wm[1]), self._lag_cornering)
             ud = ud - share * (self._arb_correction @ (self._f_hat - arb_assumed))
             self.damper_request = ud
             f_des = self._c0 * v + ud

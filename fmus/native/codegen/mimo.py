@@ -196,6 +196,11 @@ _SHARE_LINES = r"""        {
 """
 
 
+def _shares_arb_lag(law) -> bool:
+    """Whether a "qp" law's ARB-lag share differs from the design's own (else the C law leaves it out)."""
+    return law._lag_share != 1.0 or law._lag_cornering != 1.0
+
+
 def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     from controllers.lqr import LqrCaController
 
@@ -228,7 +233,7 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("CA", law._Ca, "body accelerations of the design model: a = Ca x + Da F + Dma w_m")
                    + c_array("DA", law._Da, "Da (the six actuator force deviations)")
                    + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
-    shared = qp and (law._lag_share != 1.0 or law._lag_cornering != 1.0)
+    shared = qp and _shares_arb_lag(law)
     if qp:
         consts += (_qp_constants(law._metric)
                    + c_array("ARB_CORR", law._arb_correction, "dampers make up the ARB force gap: R~_dd^-1 R~_da, "
@@ -384,7 +389,7 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + f"#define REALLOCATE {1 if law._reallocate else 0} /* CA2 after CA1 (artifact info 'reallocate') */\n"
               + (c_scalar("BOOST", law._boost, "damper request gain g (damper_boost)") if law._boost != 1.0 else "")
               + arb_rate_limit(law._arb_limit))
-    shared = qp and (law._lag_share != 1.0 or law._lag_cornering != 1.0)
+    shared = qp and _shares_arb_lag(law)
     if qp:
         consts += (_qp_constants(law._qp)
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
