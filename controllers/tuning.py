@@ -83,7 +83,7 @@ def artifact_record(record: dict) -> dict:
     out = {k: record.get(k) for k in keep}
     if "loss_weight" in record:  # records before the option was added were all scored with LOSS_WEIGHT
         out["loss_weight"] = record["loss_weight"]
-    if "design_model" in record:  # records before the field: read the model from their parameters
+    if "design_model" in record:  # records written before the field do not name their design model
         out["design_model"] = record["design_model"]
     out["objective_history"] = [{"generation": h["generation"], "best": h["best_score"],
                                  "best_so_far": h["best_so_far"], "median": float(np.median(h["scores"])),

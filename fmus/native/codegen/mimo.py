@@ -201,6 +201,14 @@ def _shares_arb_lag(law) -> bool:
     return law._lag_share != 1.0 or law._lag_cornering != 1.0
 
 
+def _share_constants(law) -> str:
+    """The C constants of a "qp" law's ARB-lag share (read by :data:`_SHARE_LINES`)."""
+    return (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
+            + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to the cornering share; "
+                       "<= 0 none")
+            + c_scalar("LAG_CORNER", law._lag_cornering, "the share beyond the gate (arb_lag_cornering)"))
+
+
 def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     from controllers.lqr import LqrCaController
 
@@ -239,9 +247,7 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
                    + c_array("ARB_CORR", law._arb_correction, "dampers make up the ARB force gap: R~_dd^-1 R~_da, "
                              "or K_da when the ARB force is a state (arb-command)"))
     if shared:
-        consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
-                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to 1; <= 0 none")
-                   + c_scalar("LAG_CORNER", law._lag_cornering, "the share beyond the gate (arb_lag_cornering)"))
+        consts += _share_constants(law)
     guard = law._end_margin > 0.0
     if guard:
         consts += (c_array("CORNER", law._corner, "zdef = T [z, theta, phi] - z_t (4.2), for the travel guard")
@@ -394,10 +400,7 @@ def hinf_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
         consts += (_qp_constants(law._qp)
                    + c_array("ARB_CORR", law._arb_correction, "M_dd^-1 M_da: dampers make up the ARB force gap"))
     if shared:
-        consts += (c_scalar("LAG_SHARE", law._lag_share, "the dampers' share s of the ARB force gap (arb_lag_share)")
-                   + c_scalar("LAG_GATE", law._lag_gate, "|a_y| [m/s^2] where the share has faded to the cornering "
-                              "share; <= 0 none")
-                   + c_scalar("LAG_CORNER", law._lag_cornering, "the share beyond the gate (arb_lag_cornering)"))
+        consts += _share_constants(law)
     fields = [f"double x[{n}]; /* controller state (NK) */", ARB_RATE_FIELD]
     if aw:
         consts += anti_windup_constants(law._aw)
