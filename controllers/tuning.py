@@ -83,6 +83,8 @@ def artifact_record(record: dict) -> dict:
     out = {k: record.get(k) for k in keep}
     if "loss_weight" in record:  # records before the option was added were all scored with LOSS_WEIGHT
         out["loss_weight"] = record["loss_weight"]
+    if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
+        out["pitch_cap"] = record["pitch_cap"]
     if "design_model" in record:  # records written before the field do not name their design model
         out["design_model"] = record["design_model"]
     out["objective_history"] = [{"generation": h["generation"], "best": h["best_score"],
@@ -159,12 +161,13 @@ def pair_ratios(runs: dict, reference: dict, scenarios: Sequence[str]) -> list[d
 
 
 def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
-              loss_weight: float = LOSS_WEIGHT) -> tuple[float, dict]:
+              loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
     mean r over all pairs (vertical, roll, pitch) + 2 mean(max(0, r - 1)) over the vertical and roll pairs
-    + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - 1.2) (pitch) + 5 sum max(0, value/passive - 1)
+    + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch) + 5 sum
+    max(0, value/passive - 1)
     (vertical, roll: never worse than passive) + ``loss_weight`` per vertical/roll pair above 1 + 5 sum
     max(0, roll RMS / passive - 1) (the thesis's roll objective).  Hard part: see the module docstring.
 
@@ -180,6 +183,9 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         Score per vertical/roll pair above the best baseline (the T1 count).  The default, 0.02, makes the
         count a tie-breaker; 0.25 makes one more win worth a 0.05 rise of the worst ratio's hinge, so a search
         does not trade wins away for a lower mean (:func:`rescore` gives a record's score under another weight).
+    pitch_cap
+        The W_e pitch ratio above which the pitch hinge acts.  The default is the T3 target, 1.2; a search that
+        must not raise the worst pitch of the design it starts from sets that design's worst pitch here.
     """
     design = result.get("design", {})
     runs = result.get("runs", {})
@@ -218,7 +224,7 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         "mean_ratio": float(r_all.mean()),
         "above_1": 2.0 * float(np.maximum(0.0, r_vr - 1.0).mean()),
         "worst": 5.0 * max(0.0, float(r_vr.max()) - TARGET_WORST),
-        "pitch_worst": 5.0 * max(0.0, float(r_p.max()) - TARGET_PITCH),
+        "pitch_worst": 5.0 * max(0.0, float(r_p.max()) - pitch_cap),
         "above_passive": 5.0 * float(np.maximum(0.0, to_passive - 1.0).sum()),
         "count_above_1": loss_weight * int(np.count_nonzero(r_vr > 1.0)),
         "roll_rms_above_passive": 5.0 * float(np.maximum(0.0, roll_rms - 1.0).sum()),
@@ -261,6 +267,7 @@ class TuningProblem:
     reference: dict = field(repr=False)
     car: dict = field(default_factory=dict)
     loss_weight: float = LOSS_WEIGHT  # the objective's score per vertical/roll pair above the best baseline
+    pitch_cap: float = TARGET_PITCH   # the W_e pitch ratio above which the objective's pitch hinge acts
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -274,6 +281,8 @@ class TuningProblem:
                    "car": self.car}
         if self.loss_weight != LOSS_WEIGHT:  # only when set: the fingerprints of the shipped searches hold
             payload["loss_weight"] = self.loss_weight
+        if self.pitch_cap != TARGET_PITCH:
+            payload["pitch_cap"] = self.pitch_cap
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -365,7 +374,7 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
     return {"controller": problem.controller, "fingerprint": problem.fingerprint(), "budget": budget,
             "evaluations": 0, "generations": 0, **fields,
             "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
-            "car": problem.car, "loss_weight": problem.loss_weight,
+            "car": problem.car, "loss_weight": problem.loss_weight, "pitch_cap": problem.pitch_cap,
             "base_weights": _jsonable(problem.base_weights), "best": None,
             "history": [], "candidates": [], "wall_time_s": 0.0}
 
@@ -379,8 +388,8 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     """
     gen = record["generations"] + 1
     results = evaluate([problem.spec(x) for x in X])
-    scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight)
-              for r in results]
+    scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
+                        pitch_cap=problem.pitch_cap) for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),

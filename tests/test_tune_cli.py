@@ -68,11 +68,12 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
 
 def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path):
     """--method compass: one poll (the start point and its neighbours) on the cluster, the record and the
-    artifact of the best point written as for CMA-ES; --loss-weight prices each losing pair in every score."""
+    artifact of the best point written as for CMA-ES; --loss-weight prices each losing pair in every score and
+    --pitch-cap moves the pitch hinge."""
     out = tmp_path / "compass"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
                  "controllers/tuned/lqr-ca.json", "--design-model", "arb-lag-share", "--sigma0", "0.05", "--budget",
-                 "1", "--workers", "2", "--loss-weight", "0.25")
+                 "1", "--workers", "2", "--loss-weight", "0.25", "--pitch-cap", "1.1")
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
@@ -98,6 +99,8 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     assert scored
     for b in scored:  # two-bumps: W_k vertical and W_e roll are the counted pairs
         assert b["terms"]["count_above_1"] == pytest.approx(0.25 * (b["pairs"] - b["wins"]))
+        assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.1))
+    assert record["pitch_cap"] == 1.1 and art.info["tuning"]["pitch_cap"] == 1.1
 
 
 def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_path):
@@ -147,6 +150,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--method", "nelder-mead"], "--method"),
     (["--controller", "lqr-ca", "--loss-weight", "-1"], "--loss-weight: -1.0 is outside 0..10"),
     (["--controller", "lqr-ca", "--loss-weight", "nan"], "--loss-weight: nan is outside"),
+    (["--controller", "lqr-ca", "--pitch-cap", "0.1"], "--pitch-cap: 0.1 is outside 0.5..3"),
+    (["--controller", "lqr-ca", "--pitch-cap", "inf"], "--pitch-cap: inf is outside"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"

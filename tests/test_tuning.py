@@ -89,6 +89,36 @@ def test_the_loss_weight_joins_the_fingerprint_only_when_it_is_not_the_default()
     assert other.fingerprint() == prob.fingerprint()
 
 
+def test_the_pitch_cap_moves_the_pitch_hinge_and_nothing_else():
+    """Road pitch 0.6 / SH-ADD's 0.5 = 1.2: no hinge at the T3 target, 5 x (1.2 - 1.1) at a cap of 1.1."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.5, 0.6], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    at_target, b_target = tuning.objective(result, REFERENCE, SCEN)
+    capped, b_capped = tuning.objective(result, REFERENCE, SCEN, pitch_cap=1.1)
+    assert b_target["worst_pitch_ratio"] == pytest.approx(1.2)
+    assert b_target["terms"]["pitch_worst"] == pytest.approx(0.0, abs=1e-12)
+    assert b_capped["terms"]["pitch_worst"] == pytest.approx(5 * 0.1)
+    assert capped - at_target == pytest.approx(5 * 0.1)
+    others = {k: v for k, v in b_capped["terms"].items() if k != "pitch_worst"}
+    assert others == {k: v for k, v in b_target["terms"].items() if k != "pitch_worst"}
+
+
+def test_the_pitch_cap_joins_the_fingerprint_and_the_record_only_when_it_is_set():
+    prob = _problem()
+    assert prob.pitch_cap == tuning.TARGET_PITCH
+    other = _problem()
+    other.pitch_cap = 1.13
+    assert other.fingerprint() != prob.fingerprint()
+    record = tuning.tune(other, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
+    assert record["pitch_cap"] == 1.13 and tuning.artifact_record(record)["pitch_cap"] == 1.13
+    for c in record["candidates"]:
+        b = c["breakdown"]
+        if "terms" in b:  # every score's pitch hinge is measured from the problem's cap
+            assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.13))
+    other.pitch_cap = tuning.TARGET_PITCH
+    assert other.fingerprint() == prob.fingerprint()
+
+
 def test_the_search_scores_with_the_problem_s_loss_weight(tmp_path):
     prob = _problem()
     prob.loss_weight = 0.25

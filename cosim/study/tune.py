@@ -36,7 +36,7 @@ from cosim.master.errors import ConfigurationError
 from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
-           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "METHODS"]
+           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE", "METHODS"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -45,6 +45,7 @@ FIGURE_NAME = "convergence.png"
 MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
 MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
+PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
 METHODS = ("cma", "compass")
 
@@ -128,6 +129,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="objective score per W_k vertical / W_e roll pair above the best baseline (default 0.02, "
                         "the weight of the shipped searches; 0.25 keeps a search from trading wins for a lower "
                         "mean, controllers.tuning.objective)")
+    p.add_argument("--pitch-cap", type=float, default=None, metavar="R",
+                   help="W_e pitch ratio to the best baseline above which the objective's pitch hinge acts "
+                        "(default 1.2, the T3 target); the worst pitch of the --start design keeps a search from "
+                        "raising it")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
@@ -144,7 +149,7 @@ def run_tune(args: argparse.Namespace) -> int:
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
-                    method=args.method, loss_weight=args.loss_weight)
+                    method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap)
     return 0
 
 
@@ -210,7 +215,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
-                    log: Callable[[str], None] | None = None) -> dict:
+                    pitch_cap: float | None = None, log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -244,6 +249,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     loss_weight
         The objective's score per vertical/roll pair above the best baseline (default
         :data:`controllers.tuning.LOSS_WEIGHT`, 0.02); part of the problem's fingerprint when set.
+    pitch_cap
+        The W_e pitch ratio above which the objective's pitch hinge acts (default
+        :data:`controllers.tuning.TARGET_PITCH`, 1.2); part of the problem's fingerprint when set.
     log
         Receives one line per generation (default: stderr).
 
@@ -283,6 +291,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         raise ConfigurationError(f"--workers: {workers} is below 1")
     if loss_weight is not None and not (math.isfinite(loss_weight) and 0.0 <= loss_weight <= MAX_LOSS_WEIGHT):
         raise ConfigurationError(f"--loss-weight: {loss_weight} is outside 0..{MAX_LOSS_WEIGHT:g}")
+    if pitch_cap is not None and not (math.isfinite(pitch_cap)
+                                      and PITCH_CAP_RANGE[0] <= pitch_cap <= PITCH_CAP_RANGE[1]):
+        raise ConfigurationError(f"--pitch-cap: {pitch_cap} is outside {PITCH_CAP_RANGE[0]:g}..{PITCH_CAP_RANGE[1]:g}")
     entries = training_scenarios(scenarios)
     names = [e if isinstance(e, str) else e["name"] for e in entries]
     out = Path(out)
@@ -302,7 +313,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     design_model = design_model or comfort.DESIGN_MODELS[controller][0]
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
-    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, **options)
+    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
