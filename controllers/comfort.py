@@ -25,14 +25,16 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     ``model="arb-lag-share"`` keeps the thesis design model and adds the allocation's ARB-lag share and the
     lateral acceleration that fades it out (``weights["arb_lag_share"]``, ``["arb_lag_gate"]``,
     :mod:`controllers.lqr`) as a 13th and 14th, starting at the by-hand trial's 1.5 and 0.2 m/s^2
-    (``benchmarks/results/tune-lqr-ca-arb-lag-share.md``).
+    (``benchmarks/results/tune-lqr-ca-arb-lag-share.md``).  ``"arb-lag-share+damper-roll"`` adds a 15th, the
+    factor on R of each axle's left-right damper force difference (``weights["damper_roll_factor"]``), starting
+    at the by-hand trials' 0.3 (``benchmarks/results/lqr-damper-roll.md``).
     """
     from . import lqr
 
     if model not in LQR_MODELS:
         raise ValueError(f"lqr-ca design model {model!r}: use one of {', '.join(LQR_MODELS)}")
     base = copy.deepcopy(lqr.THESIS_WEIGHTS)
-    base["model"] = "thesis" if model == "arb-lag-share" else model
+    base["model"] = "thesis" if model.startswith("arb-lag-share") else model
     base["allocation"] = "qp"
     base["iso"] = {"heave_wk": (3.0, 1.0), "roll_we": (3.0, 1.0), "pitch_we": (10.0, 1.0)}
     base["q1"] = dict(base["q1"], pitch_acc=(3.0, 1.0))
@@ -54,12 +56,15 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     ]
     if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
         params.append(TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5))
-    if model == "arb-lag-share":  # the dampers' share of the ARB force not yet delivered, 0.5 to 3 times R~_dd^-1 R~_da
+    if model.startswith("arb-lag-share"):  # the dampers' share of the ARB force not yet delivered, 0.5 to 3 times R~_dd^-1 R~_da
         base["arb_lag_share"], base["arb_lag_gate"] = 1.5, 0.2
         params.append(TunedParameter("ARB lag share", ("arb_lag_share",), math.log10(0.5), math.log10(3.0),
                                      math.log10(1.5)))
         params.append(TunedParameter("ARB lag gate", ("arb_lag_gate",), math.log10(0.05), math.log10(5.0),
                                      math.log10(0.2)))
+    if model == "arb-lag-share+damper-roll":  # R on each axle's left-right damper force difference, 0.01-3 x R damper
+        base["damper_roll_factor"] = 0.3
+        params.append(TunedParameter("R damper roll factor", ("damper_roll_factor",), -2.0, L3, math.log10(0.3)))
     return base, params
 
 
@@ -122,7 +127,7 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
-LQR_MODELS = ("thesis", "arb-command", "arb-lag-share")
+LQR_MODELS = ("thesis", "arb-command", "arb-lag-share", "arb-lag-share+damper-roll")
 HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
                "heave-road+feedforward+deflection-lf", "arb-lag-share")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}

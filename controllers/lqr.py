@@ -170,7 +170,7 @@ THESIS_WEIGHTS: dict = {
 }
 
 #: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_cornering")
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_cornering", "damper_roll_factor")
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
@@ -332,6 +332,13 @@ def cost_matrices(p: VehicleParams, weights: dict | None = None):
         d1[18:20] = q(q1["arb_rate"])
     r = w["r"]
     R = np.diag([q(r["damper"])] * 4 + [q(r["arb"])] * 2)
+    # optional "damper_roll_factor" f: the left-right antisymmetric part of each axle's damper forces (roll and
+    # warp) costs f times the symmetric part (heave and pitch); f < 1 lets the gain ask the dampers for roll
+    f = w.get("damper_roll_factor", 1.0)
+    if f != 1.0:
+        anti = 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]])  # projector on (F_left - F_right) of one axle
+        for axle in (slice(0, 2), slice(2, 4)):
+            R[axle, axle] -= (1.0 - f) * q(r["damper"]) * anti
     # opposite front/rear ARB forces (warp) roll the body no more and load the actuators: (F_f - F_r)^2 penalty
     R[4:6, 4:6] += q(r.get("arb_warp", (0.0, 1.0))) * np.array([[1.0, -1.0], [-1.0, 1.0]])
     if n == 16:  # the ARB force is the state u_a: its R block moves to Q2; Q1 weights its rate v_a = u_a'
