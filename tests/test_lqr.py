@@ -264,3 +264,42 @@ def test_a_full_weight_set_without_the_arb_lag_share_keeps_it_neutral(params):
     partial = lqr.design(params, weights={"damper_boost": 1.2})
     assert partial.info["arb_lag_share"] == float(shipped["arb_lag_share"])
     assert partial.info["arb_lag_gate"] == float(shipped["arb_lag_gate"])
+
+
+#: each axle's left-right difference of the four damper forces (fl, fr, rl, rr): their roll and warp part
+_LEFT_RIGHT = np.array([[1.0, -1.0, 0.0, 0.0], [0.0, 0.0, 1.0, -1.0]])
+
+
+def test_the_damper_roll_factor_prices_only_the_left_right_difference_of_each_axle(params):
+    """R_dd = r (I - (1 - f) P_lr): the left-right difference of an axle costs f times as much, heave and pitch
+    (equal forces left and right) cost the same, the ARB block is untouched; absent, the damper block is the
+    diagonal of (3.5)."""
+    base = lqr.cost_matrices(params)[2]
+    cheap = lqr.cost_matrices(params, {"damper_roll_factor": 0.1})[2]
+    r = base[0, 0]
+    assert np.allclose(base[:4, :4], r * np.eye(4))  # without the factor: the damper block is diagonal
+    same_sign = np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0])   # heave
+    pitch = np.array([1.0, 1.0, -1.0, -1.0, 0.0, 0.0])
+    roll = np.array([1.0, -1.0, 1.0, -1.0, 0.0, 0.0])
+    warp = np.array([1.0, -1.0, -1.0, 1.0, 0.0, 0.0])
+    for v in (same_sign, pitch):
+        assert v @ cheap @ v == pytest.approx(v @ base @ v)
+    for v in (roll, warp):
+        assert v @ cheap @ v == pytest.approx(0.1 * (v @ base @ v))
+    assert np.allclose(cheap[4:, :], base[4:, :]) and np.allclose(cheap[:, 4:], base[:, 4:])
+    assert np.all(np.linalg.eigvalsh(cheap) > 0) and cheap[0, 0] == pytest.approx(r * (1 - 0.9 / 2))
+
+
+def test_a_cheaper_damper_roll_makes_the_gain_ask_the_dampers_for_roll(params):
+    """The shipped gain asks its dampers for almost no roll (benchmarks/results/actuator-path-swap.md); with the
+    left-right difference ten times cheaper, the damper rows' roll and roll-rate gains grow, and the design stays
+    stable on the +-20 % grid."""
+    from controllers.registry import robust_stability_grid
+
+    shipped = lqr.design(params)
+    cheap = lqr.design(params, weights={"damper_roll_factor": 0.1})
+    roll_cols = [2, 3]  # the states roll, roll rate (plant.signals.STATE_NAMES)
+    def roll_gain(art):
+        return np.linalg.norm(_LEFT_RIGHT @ np.asarray(art.matrices["K"])[:4, roll_cols])
+    assert roll_gain(cheap) > 1.5 * roll_gain(shipped)
+    assert all(r["stable"] for r in robust_stability_grid("lqr-ca", cheap, params))

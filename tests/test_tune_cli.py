@@ -227,6 +227,21 @@ def test_the_arb_lag_share_problem_adds_the_share_and_its_gate_to_the_lqr_proble
     assert share.fingerprint() != thesis.fingerprint()
 
 
+def test_the_damper_roll_problem_adds_the_factor_to_the_arb_lag_share_problem():
+    """``--design-model arb-lag-share+damper-roll``: the ARB-lag-share problem plus the R factor on each axle's
+    left-right damper force difference, starting at the by-hand trials' 0.3, on the thesis design model."""
+    from controllers import comfort
+
+    share = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share")
+    roll = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share+damper-roll")
+    assert roll.base_weights["model"] == "thesis"
+    assert [p.name for p in roll.parameters] == [p.name for p in share.parameters] + ["R damper roll factor"]
+    assert roll.parameters[-1].path == ("damper_roll_factor",)
+    weights = roll.spec([p.start for p in roll.parameters])["weights"]
+    assert weights["damper_roll_factor"] == pytest.approx(0.3) and weights["arb_lag_share"] == pytest.approx(1.5)
+    assert roll.fingerprint() != share.fingerprint()
+
+
 def test_a_warm_start_takes_the_design_model_its_record_names(tmp_path):
     """A record names the design model it was tuned on; ``--start`` without ``--design-model`` searches that
     model, and a record from before the field, or naming a model the controller does not have, names none."""
