@@ -60,6 +60,7 @@ from . import lmi
 from .allocation import ArbRateLimit
 from .anti_windup import ArbModelRecovery, anti_windup_model
 from .artifact import DesignArtifact
+from .generalized_plant import ay_feedforward_gain
 from .lpv_model import LpvPlant, LpvWeights, box_coordinates, box_vertices, lpv_generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
 
@@ -294,10 +295,14 @@ class LpvHinfController:
         Subtract the linear car's response to the ARB force the rate-limited actuator has not delivered
         (:class:`controllers.anti_windup.ArbModelRecovery` driven by the force-limited request): the ARB rate
         limit of the commands costs the LPV loop less (ramp W_e roll 0.18 against 0.32 without it).
+    ay_feedforward
+        k: adds k U_y a_y to the ARB requests, U_y the LQR's steady-turn ARB force per m/s^2
+        (:func:`controllers.generalized_plant.ay_feedforward_gain`), outside the synthesis.  Default 0; tried and
+        not kept (``benchmarks/lpv_ay_feedforward.py``): the design already feeds a_y forward.
     """
 
     def __init__(self, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3,
-                 anti_windup: bool = True) -> None:
+                 anti_windup: bool = True, ay_feedforward: float = 0.0) -> None:
         info, m = artifact.info, artifact.matrices
         if abs(sample_time - info["sample_time"]) > 1e-12:
             raise ValueError(f"lpv-hinf: artifact was discretised for {info['sample_time']} s, not {sample_time} s")
@@ -325,6 +330,7 @@ class LpvHinfController:
         # against the rate-limited actuator, so the controller's model does not wind up on the 20 kN/s
         self._anti_windup = anti_windup
         self._aw = ArbModelRecovery(anti_windup_model(params, sample_time), params, sample_time)
+        self._ay_ff = ay_feedforward * ay_feedforward_gain(params) if ay_feedforward else None
         self._v = np.zeros(k + ny)
         self.reset()
 
@@ -353,7 +359,8 @@ class LpvHinfController:
             if big.any():
                 cu = np.where(big, cu * self._rho_max / np.maximum(np.abs(v), self._rho_max), cu)
         c = np.clip(self._c0 + cu, self._c_min, self._c_max)
-        f = np.clip(u[4:], -self._f_max, self._f_max)
+        f = u[4:] if self._ay_ff is None else u[4:] + self._ay_ff * meas[19]   # meas[19]: a_y
+        f = np.clip(f, -self._f_max, self._f_max)
         cmd = [float(c[0]), float(c[1]), float(c[2]), float(c[3])] + self._arb_limit(f[0], f[1])
         if self._anti_windup:
             self._aw.advance([float(f[0]), float(f[1])], cmd[4:6])

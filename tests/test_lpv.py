@@ -215,3 +215,19 @@ def test_the_heave_road_is_the_same_road_at_all_four_wheels(params):
         np.testing.assert_allclose(g1[:, :-1], g0, rtol=1e-8, atol=1e-10 * np.abs(g0).max())
     assert "heave_road_size" not in LpvWeights().as_dict() and "heave_road_hz" not in LpvWeights().as_dict()
     assert w.as_dict()["heave_road_size"] == 0.5 and w.as_dict()["heave_road_hz"] == 0.5
+
+
+def test_the_run_time_ay_feedforward_adds_k_u_y_a_y_to_the_arb_requests(artifact, params):
+    """``ay_feedforward=k`` (benchmarks/lpv_ay_feedforward.py): the same measurements give the same controller
+    state, so once the 20 kN/s limiter has caught up the ARB commands differ by exactly k U_y a_y, and the damper
+    commands not at all (anti-windup off: its correction would feed the difference back)."""
+    from controllers.generalized_plant import ay_feedforward_gain
+
+    plain = lpv.LpvHinfController(artifact, params, anti_windup=False)
+    fed = lpv.LpvHinfController(artifact, params, anti_windup=False, ay_feedforward=0.5)
+    meas = [0.0] * 20
+    meas[19] = 2.0  # a steady 2 m/s^2 turn, the car level
+    for _ in range(3000):
+        a, b = plain.step(meas), fed.step(meas)
+    assert b[:4] == pytest.approx(a[:4], abs=1e-12)
+    assert np.subtract(b[4:], a[4:]) == pytest.approx(0.5 * ay_feedforward_gain(params) * 2.0, rel=1e-9)
