@@ -56,7 +56,7 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     ]
     if model == "arb-command":  # Q1 on the ARB command rate, normalised by the actuator's 20 kN/s
         params.append(TunedParameter("Q1 ARB command rate", ("q1", "arb_rate", 0), -2.5, 0.5, -1.5))
-    if model.startswith("arb-lag-share"):  # the dampers' share of the ARB force not yet delivered, 0.5 to 3 times R~_dd^-1 R~_da
+    if model.startswith("arb-lag-share"):  # the dampers' share of the ARB force gap, 0.5 to 3 times R~_dd^-1 R~_da
         base["arb_lag_share"], base["arb_lag_gate"] = 1.5, 0.2
         params.append(TunedParameter("ARB lag share", ("arb_lag_share",), math.log10(0.5), math.log10(3.0),
                                      math.log10(1.5)))
@@ -141,8 +141,8 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
 
     ``loss_weight`` is the objective's score per vertical/roll pair above the best baseline (default
     :data:`controllers.tuning.LOSS_WEIGHT`) and ``pitch_cap`` the W_e pitch ratio above which its pitch hinge acts
-    (default :data:`controllers.tuning.TARGET_PITCH`); ``options`` go to the controller's problem parts (``model=``, one of
-    :data:`DESIGN_MODELS`).
+    (default :data:`controllers.tuning.TARGET_PITCH`); ``options`` go to the controller's problem parts
+    (``model=``, one of :data:`DESIGN_MODELS`).
     """
     from .tuning import LOSS_WEIGHT, TARGET_PITCH, TuningProblem
 
