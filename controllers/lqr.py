@@ -165,6 +165,8 @@ THESIS_WEIGHTS: dict = {
     # share, no fading (stated here so that a full weight set given as overrides, like this one, sets them)
     "arb_lag_share": 1.0, "arb_lag_gate": 0.0,
     # optional "arb_lag_cornering": the share beyond the a_y gate (absent = 1, the Hamiltonian's own)
+    # optional "damper_roll_factor": R of each axle's left-right damper force difference over R of its sum
+    # (absent = 1; cost_matrices)
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
@@ -335,6 +337,8 @@ def cost_matrices(p: VehicleParams, weights: dict | None = None):
     # optional "damper_roll_factor" f: the left-right antisymmetric part of each axle's damper forces (roll and
     # warp) costs f times the symmetric part (heave and pitch); f < 1 lets the gain ask the dampers for roll
     f = w.get("damper_roll_factor", 1.0)
+    if not f > 0:
+        raise ValueError(f"lqr-ca weight damper_roll_factor: {f} is not > 0 (R must stay positive definite)")
     if f != 1.0:
         anti = 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]])  # projector on (F_left - F_right) of one axle
         for axle in (slice(0, 2), slice(2, 4)):

@@ -166,10 +166,10 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
     mean r over all pairs (vertical, roll, pitch) + 2 mean(max(0, r - 1)) over the vertical and roll pairs
-    + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch) + 5 sum
-    max(0, value/passive - 1)
-    (vertical, roll: never worse than passive) + ``loss_weight`` per vertical/roll pair above 1 + 5 sum
-    max(0, roll RMS / passive - 1) (the thesis's roll objective).  Hard part: see the module docstring.
+    + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch)
+    + 5 sum max(0, value/passive - 1) (vertical, roll: never worse than passive) + ``loss_weight`` per
+    vertical/roll pair above 1 + 5 sum max(0, roll RMS / passive - 1) (the thesis's roll objective).  Hard part:
+    see the module docstring.
 
     Parameters
     ----------

@@ -288,6 +288,8 @@ def test_the_damper_roll_factor_prices_only_the_left_right_difference_of_each_ax
         assert v @ cheap @ v == pytest.approx(0.1 * (v @ base @ v))
     assert np.allclose(cheap[4:, :], base[4:, :]) and np.allclose(cheap[:, 4:], base[:, 4:])
     assert np.all(np.linalg.eigvalsh(cheap) > 0) and cheap[0, 0] == pytest.approx(r * (1 - 0.9 / 2))
+    with pytest.raises(ValueError, match="damper_roll_factor: 0.0 is not > 0"):
+        lqr.cost_matrices(params, {"damper_roll_factor": 0.0})
 
 
 def test_a_cheaper_damper_roll_makes_the_gain_ask_the_dampers_for_roll(params):
