@@ -294,14 +294,18 @@ def test_the_damper_roll_factor_prices_only_the_left_right_difference_of_each_ax
 
 def test_a_cheaper_damper_roll_makes_the_gain_ask_the_dampers_for_roll(params):
     """The shipped gain asks its dampers for almost no roll (benchmarks/results/actuator-path-swap.md); with the
-    left-right difference ten times cheaper, the damper rows' roll and roll-rate gains grow, and the design stays
-    stable on the +-20 % grid."""
+    left-right difference ten times cheaper, the damper rows' roll and roll-rate gains grow several times, their
+    common-mode heave gain stays, and the design stays stable on the +-20 % grid."""
     from controllers.registry import robust_stability_grid
 
     shipped = lqr.design(params)
     cheap = lqr.design(params, weights={"damper_roll_factor": 0.1})
-    roll_cols = [2, 3]  # the states roll, roll rate (plant.signals.STATE_NAMES)
-    def roll_gain(art):
-        return np.linalg.norm(_LEFT_RIGHT @ np.asarray(art.matrices["K"])[:4, roll_cols])
-    assert roll_gain(cheap) > 1.5 * roll_gain(shipped)
+
+    def damper_gain(art, rows, cols):  # the damper rows' gain on states cols (plant.signals.STATE_NAMES order)
+        return np.linalg.norm(rows @ np.asarray(art.matrices["K"])[:4, cols])
+
+    roll, heave = [2, 3], [0, 1]  # roll and roll rate; heave and heave rate
+    assert damper_gain(cheap, _LEFT_RIGHT, roll) > 4.0 * damper_gain(shipped, _LEFT_RIGHT, roll)  # 6.8 x
+    mean = np.full((1, 4), 0.25)  # the four dampers' common force: heave's gain stays
+    assert damper_gain(cheap, mean, heave) == pytest.approx(damper_gain(shipped, mean, heave), rel=1e-4)
     assert all(r["stable"] for r in robust_stability_grid("lqr-ca", cheap, params))
