@@ -308,6 +308,10 @@ def design_model(p: VehicleParams, model: str = "thesis"):
     return Aa, Ba, Bma
 
 
+#: the quadratic form of the difference of two forces, [a, b] _DIFFERENCE [a, b]^T = (a - b)^2
+_DIFFERENCE = np.array([[1.0, -1.0], [-1.0, 1.0]])
+
+
 def cost_matrices(p: VehicleParams, weights: dict | None = None):
     """Q1, Q2, R of (3.5), diagonal, normalised as (3.4)."""
     w = _weights(weights)
@@ -340,11 +344,10 @@ def cost_matrices(p: VehicleParams, weights: dict | None = None):
     if not f > 0:
         raise ValueError(f"lqr-ca weight damper_roll_factor: {f} is not > 0 (R must stay positive definite)")
     if f != 1.0:
-        anti = 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]])  # projector on (F_left - F_right) of one axle
-        for axle in (slice(0, 2), slice(2, 4)):
-            R[axle, axle] -= (1.0 - f) * q(r["damper"]) * anti
+        for axle in (slice(0, 2), slice(2, 4)):  # 0.5 _DIFFERENCE: the projector on F_left - F_right
+            R[axle, axle] -= (1.0 - f) * q(r["damper"]) * 0.5 * _DIFFERENCE
     # opposite front/rear ARB forces (warp) roll the body no more and load the actuators: (F_f - F_r)^2 penalty
-    R[4:6, 4:6] += q(r.get("arb_warp", (0.0, 1.0))) * np.array([[1.0, -1.0], [-1.0, 1.0]])
+    R[4:6, 4:6] += q(r.get("arb_warp", (0.0, 1.0))) * _DIFFERENCE
     if n == 16:  # the ARB force is the state u_a: its R block moves to Q2; Q1 weights its rate v_a = u_a'
         Q2 = np.pad(Q2, ((0, 2), (0, 2)))
         Q2[14:, 14:] = R[4:6, 4:6]

@@ -79,13 +79,15 @@ def test_the_loss_weight_prices_each_vertical_or_roll_pair_above_the_best_baseli
     assert tuning.rescore(high, b_high, tuning.LOSS_WEIGHT) == pytest.approx(low)
 
 
-def test_the_loss_weight_joins_the_fingerprint_only_when_it_is_not_the_default():
+@pytest.mark.parametrize("name, default, value", [("loss_weight", tuning.LOSS_WEIGHT, 0.25),
+                                                   ("pitch_cap", tuning.TARGET_PITCH, 1.13)])
+def test_an_objective_option_joins_the_fingerprint_only_when_it_is_not_the_default(name, default, value):
     prob = _problem()
-    assert prob.loss_weight == tuning.LOSS_WEIGHT
+    assert getattr(prob, name) == default
     other = _problem()
-    other.loss_weight = 0.25
+    setattr(other, name, value)
     assert other.fingerprint() != prob.fingerprint()
-    other.loss_weight = tuning.LOSS_WEIGHT
+    setattr(other, name, default)
     assert other.fingerprint() == prob.fingerprint()
 
 
@@ -103,20 +105,15 @@ def test_the_pitch_cap_moves_the_pitch_hinge_and_nothing_else():
     assert others == {k: v for k, v in b_target["terms"].items() if k != "pitch_worst"}
 
 
-def test_the_pitch_cap_joins_the_fingerprint_and_the_record_only_when_it_is_set():
-    prob = _problem()
-    assert prob.pitch_cap == tuning.TARGET_PITCH
+def test_the_search_records_and_scores_with_the_problem_s_pitch_cap():
     other = _problem()
     other.pitch_cap = 1.13
-    assert other.fingerprint() != prob.fingerprint()
     record = tuning.tune(other, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
     assert record["pitch_cap"] == 1.13 and tuning.artifact_record(record)["pitch_cap"] == 1.13
     for c in record["candidates"]:
         b = c["breakdown"]
         if "terms" in b:  # every score's pitch hinge is measured from the problem's cap
             assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.13))
-    other.pitch_cap = tuning.TARGET_PITCH
-    assert other.fingerprint() == prob.fingerprint()
 
 
 def test_the_search_scores_with_the_problem_s_loss_weight(tmp_path):
