@@ -27,7 +27,10 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
     :mod:`controllers.lqr`) as a 13th and 14th, starting at the by-hand trial's 1.5 and 0.2 m/s^2
     (``benchmarks/results/tune-lqr-ca-arb-lag-share.md``).  ``"arb-lag-share+damper-roll"`` adds a 15th, the
     factor on R of each axle's left-right damper force difference (``weights["damper_roll_factor"]``), starting
-    at the by-hand trials' 0.3 (``benchmarks/results/lqr-damper-roll.md``).
+    at the by-hand trials' 0.3 (``benchmarks/results/lqr-damper-roll.md``).  ``"...+high-pass"`` adds a 16th and
+    17th, the size h and corner f_c [Hz] of the high-pass weight on that difference
+    (``weights["damper_roll_highpass"]``): roll cheap below f_c, (f + h) times the heave force above it; the start
+    (0.35, 5 Hz) is the by-hand trials' best on the training set (``benchmarks/results/lqr-damper-roll-high-pass.md``).
     """
     from . import lqr
 
@@ -62,9 +65,15 @@ def lqr_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter]
                                      math.log10(1.5)))
         params.append(TunedParameter("ARB lag gate", ("arb_lag_gate",), math.log10(0.05), math.log10(5.0),
                                      math.log10(0.2)))
-    if model == "arb-lag-share+damper-roll":  # R on each axle's left-right damper force difference, 0.01-3 x R damper
+    if model.startswith("arb-lag-share+damper-roll"):  # R on each axle's left-right damper force difference
         base["damper_roll_factor"] = 0.3
         params.append(TunedParameter("R damper roll factor", ("damper_roll_factor",), -2.0, L3, math.log10(0.3)))
+    if model == "arb-lag-share+damper-roll+high-pass":  # the difference's extra cost above a corner frequency
+        base["damper_roll_highpass"] = (0.35, 5.0)
+        params.append(TunedParameter("damper roll high-pass size", ("damper_roll_highpass", 0), -2.0, L3,
+                                     math.log10(0.35)))
+        params.append(TunedParameter("damper roll high-pass corner", ("damper_roll_highpass", 1), math.log10(0.5),
+                                     math.log10(30.0), math.log10(5.0)))
     return base, params
 
 
@@ -127,7 +136,8 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
 
 
 #: the design models each tunable controller can be searched on (the first is the default)
-LQR_MODELS = ("thesis", "arb-command", "arb-lag-share", "arb-lag-share+damper-roll")
+LQR_MODELS = ("thesis", "arb-command", "arb-lag-share", "arb-lag-share+damper-roll",
+              "arb-lag-share+damper-roll+high-pass")
 HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
                "heave-road+feedforward+deflection-lf", "arb-lag-share")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}

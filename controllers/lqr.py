@@ -167,12 +167,15 @@ THESIS_WEIGHTS: dict = {
     # optional "arb_lag_cornering": the share beyond the a_y gate (absent = 1, the Hamiltonian's own)
     # optional "damper_roll_factor": R of each axle's left-right damper force difference over R of its sum
     # (absent = 1; cost_matrices)
+    # optional "damper_roll_highpass": (h, f_c) a high-pass weight on each axle's left-right damper force
+    # difference above f_c [Hz] (absent or h = 0 = off; iso_filters)
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
 
 #: weight keys a weight set may add (absent = off; not in THESIS_WEIGHTS)
-OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_cornering", "damper_roll_factor")
+OPTIONAL_WEIGHTS: tuple[str, ...] = ("end_stop_margin_m", "arb_lag_cornering", "damper_roll_factor",
+                                     "damper_roll_highpass")
 
 #: the tuning record of the shipped weight set (benchmarks/tune_comfort.py --write), None before any tuning
 TUNING: dict | None = load_tuned("lqr-ca")
@@ -213,22 +216,56 @@ def _is_default(w: dict) -> bool:
 
 _ISO_SIGNALS = (("heave_wk", "Wk", 0), ("roll_we", "We", 1), ("pitch_we", "We", 2))  # (key, weighting, acc row)
 
+#: the shaping filters' inputs: the three body accelerations (rows 0-2), then, with a damper-roll high-pass,
+#: each axle's left-right damper force difference F_l - F_r (rows 3, 4)
+_DAMPER_ROLL_ROWS = (("damper_roll_front", 3, (0, 1)), ("damper_roll_rear", 4, (2, 3)))
+
 
 def iso_filters(weights: dict):
-    """The ISO design filters of a weight set: list of (key, acceleration index, StateSpace, weight)."""
+    """The shaping filters of a weight set: list of (key, input row, StateSpace, weight).
+
+    The ISO 2631-1 weightings on the body accelerations (rows 0-2) and, with the optional weight
+    ``"damper_roll_highpass"`` (h, f_c), a first-order high-pass s / (s + 2 pi f_c) on each axle's left-right
+    damper force difference (rows 3, 4) with weight h q(r_damper) / 2: the roll and warp a damper-roll factor
+    f < 1 makes cheap stay cheap below f_c and cost (f + h) times the heave force above it.
+    """
     out = []
     for key, name, row in _ISO_SIGNALS:
         alpha, a_max = weights["iso"][key]
         if alpha > 0:
             out.append((key, row, iso2631_design_filter(name), (alpha / a_max) ** 2))
+    h, f_c = weights.get("damper_roll_highpass", (0.0, 1.0))
+    if not (h >= 0 and f_c > 0):
+        raise ValueError(f"lqr-ca weight damper_roll_highpass: ({h}, {f_c}) needs a size >= 0 and a corner > 0 Hz")
+    if h > 0:
+        w_c = 2 * np.pi * f_c
+        alpha, u_max = weights["r"]["damper"]
+        for key, row, _ in _DAMPER_ROLL_ROWS:
+            out.append((key, row, control.ss([[-w_c]], [[1.0]], [[-w_c]], [[1.0]]), h * (alpha / u_max) ** 2 / 2))
     return out
 
 
-def shaped_problem(A, B, Bm, Q1, Q2, R, filters):
-    """The frequency-shaped LQR problem: augmented (A, B, B_m) and the cost (Q~, R~, N~) with the filters."""
-    n, m = B.shape
+def _shaping_inputs(A, B, Bm, filters):
+    """(C_s, D_s, D_ms): the shaping filters' inputs s = C_s x + D_s u + D_ms w_m of a model (A, B, B_m)."""
+    rows = 5 if any(row > 2 for _, row, _, _ in filters) else 3
     acc_rows = [1, 3, 5]
-    Ca, Da, Dm = A[acc_rows], B[acc_rows], Bm[acc_rows]
+    Cs, Ds, Dms = np.zeros((rows, A.shape[1])), np.zeros((rows, B.shape[1])), np.zeros((rows, Bm.shape[1]))
+    Cs[:3], Ds[:3], Dms[:3] = A[acc_rows], B[acc_rows], Bm[acc_rows]
+    if rows == 5:
+        for _, row, (left, right) in _DAMPER_ROLL_ROWS:
+            Ds[row, left], Ds[row, right] = 1.0, -1.0
+    return Cs, Ds, Dms
+
+
+def shaped_problem(A, B, Bm, Q1, Q2, R, filters):
+    """The frequency-shaped LQR problem: augmented (A, B, B_m) and the cost (Q~, R~, N~) with the filters.
+
+    Filter i, driven by the shaping input s_i = C_s,i x + D_s,i u + D_ms,i w_m, has the output
+    z_i = C_f x_f + D_f s_i (the ISO filters are strictly proper, D_f = 0) and adds its weight times z_i^2 to the
+    cost (the w_m part of z_i, a measured disturbance, is left out of the cost as in (3.5)).
+    """
+    n, m = B.shape
+    Ca, Da, Dm = _shaping_inputs(A, B, Bm, filters)
     nf = sum(f.nstates for _, _, f, _ in filters)
     N = n + nf
     Aa = np.zeros((N, N))
@@ -240,6 +277,7 @@ def shaped_problem(A, B, Bm, Q1, Q2, R, filters):
     for _, row, f, q in filters:
         k = f.nstates
         Af, Bf, Cf = np.asarray(f.A), np.asarray(f.B)[:, 0], np.asarray(f.C)[0]
+        Df = float(np.asarray(f.D)[0, 0])
         sl = slice(off, off + k)
         Aa[sl, sl] = Af
         Aa[sl, :n] = np.outer(Bf, Ca[row])
@@ -247,8 +285,9 @@ def shaped_problem(A, B, Bm, Q1, Q2, R, filters):
         Bma[sl] = np.outer(Bf, Dm[row])
         cz = np.zeros(N)
         cz[sl] = Cf
+        cz[:n] += Df * Ca[row]
         Cz.append(cz)
-        Dz.append(np.zeros(m))  # strictly proper filters (no band-limiting low-pass): no feedthrough
+        Dz.append(Df * Da[row])
         wz.append(q)
         off += k
     # (3.5) on the car part, extended with zeros for the filter states
@@ -440,16 +479,19 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
             "Qt": Qt, "Rt": Rt, "Nt": Nt}
     if filters:
         Af = Aa[A.shape[0]:, A.shape[0]:]
-        Bf = np.zeros((nf, 3))  # filter inputs: the three body accelerations
-        off = 0
-        for _, row, f, _ in filters:
-            Bf[off:off + f.nstates, row] = np.asarray(f.B)[:, 0]
-            off += f.nstates
-        d = control.ss(Af, Bf, np.eye(nf), np.zeros((nf, 3))).sample(sample_time, method="zoh")
-        acc_rows = [1, 3, 5]
-        # the filters' body accelerations from the car's states and delivered forces (the car rows of any model)
-        mats.update({"Af_d": np.asarray(d.A), "Bf_d": np.asarray(d.B), "Ca": Ac[acc_rows], "Da": Bc[acc_rows],
-                     "Dma": Bmc[acc_rows], "Aa": Aa, "Ba": Ba})
+        Bf = _filter_input_matrix(filters)
+        d = control.ss(Af, Bf, np.eye(nf), np.zeros((nf, Bf.shape[1]))).sample(sample_time, method="zoh")
+        # the filters' inputs (body accelerations, damper force differences) from the car's states and
+        # delivered forces (the car rows of any model)
+        Cs, Ds, Dms = _shaping_inputs(Ac, Bc, Bmc, filters)
+        mats.update({"Af_d": np.asarray(d.A), "Bf_d": np.asarray(d.B), "Ca": Cs, "Da": Ds, "Dma": Dms,
+                     "Aa": Aa, "Ba": Ba})
+        if Cs.shape[0] > 3:
+            # the damper-roll high-pass is a controller state: it filters what the gain asks (the design's u),
+            # not the delivered force, so that the loop through it is the designed one (s_hp = Du_s u)
+            Dus = np.zeros_like(Ds)
+            Dus[3:], Ds[3:] = Ds[3:], 0.0
+            mats["Du_s"] = Dus
     art = DesignArtifact("lqr-ca", mats, info)
     try:
         cl = linear_closed_loop(art, params)
@@ -500,6 +542,7 @@ class LqrCaController:
                 raise ValueError(f"lqr-ca: ISO filters discretised at {ts} s, not {sample_time} s")
             self._Afd, self._Bfd = np.asarray(m["Af_d"]), np.asarray(m["Bf_d"])
             self._Ca, self._Da, self._Dma = np.asarray(m["Ca"]), np.asarray(m["Da"]), np.asarray(m["Dma"])
+            self._Dus = np.asarray(m["Du_s"]) if "Du_s" in m else None  # the damper-roll high-pass inputs
         if self._allocation == "qp":
             Rt = np.asarray(m["Rt"], dtype=float)
             self._metric = BoxQp(Rt[:4, :4])
@@ -554,6 +597,8 @@ class LqrCaController:
             # body accelerations of the model with the forces the car delivers now -> ISO filter states
             delivered = np.concatenate([(self._c_hat - self._c0) * v, self._f_hat])
             acc = self._Ca @ x[:14] + self._Da @ delivered + self._Dma @ wm
+            if self._Dus is not None:  # the high-pass on the gain's own left-right damper force difference
+                acc = acc + self._Dus @ u
             x[nc:] = self._Afd @ x[nc:] + self._Bfd @ acc
         if self._arb_command:  # u[4:6] is the ARB command rate: the request is the integrated command
             arb_assumed = self._u_arb
@@ -655,6 +700,10 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
         Acl[14:20, :] += Lam @ law[0]
         Bcl[14:20, 8:] += Lam @ law[1]
         Cu, Du = law
+    if nf and "Du_s" in artifact.matrices:  # the damper-roll high-pass, driven by the commanded damper forces
+        Bu = Bf @ np.asarray(artifact.matrices["Du_s"])[:, :4]
+        Acl[f0:, :] += Bu @ law[0][:4]
+        Bcl[f0:, 8:] += Bu @ law[1][:4]
     Ccl = np.vstack([np.eye(14, n), Acl[[1, 3, 5], :], Cu])
     Dcl = np.zeros((Ccl.shape[0], 10))
     Dcl[14:17] = Bcl[[1, 3, 5]]
@@ -671,19 +720,28 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
                       name="lqr_closed_loop")
 
 
+def _filter_input_matrix(filters) -> np.ndarray:
+    """B_f of the stacked shaping filters, one column per shaping input (:func:`_shaping_inputs`)."""
+    nf = sum(f.nstates for _, _, f, _ in filters)
+    Bf = np.zeros((nf, 5 if any(row > 2 for _, row, _, _ in filters) else 3))
+    off = 0
+    for _, row, f, _ in filters:
+        Bf[off:off + f.nstates, row] = np.asarray(f.B)[:, 0]
+        off += f.nstates
+    return Bf
+
+
 def _continuous_filters(artifact: DesignArtifact):
-    """Continuous (A_f, B_f) of the ISO filters (3 acceleration inputs), rebuilt from the weights."""
+    """Continuous (A_f, B_f) of the shaping filters, rebuilt from the weights."""
     filters = iso_filters(_weights(artifact.info["weights"]))
     nf = sum(f.nstates for _, _, f, _ in filters)
     Af = np.zeros((nf, nf))
-    Bf = np.zeros((nf, 3))
     off = 0
-    for _, row, f, _ in filters:
+    for _, _, f, _ in filters:
         k = f.nstates
         Af[off:off + k, off:off + k] = np.asarray(f.A)
-        Bf[off:off + k, row] = np.asarray(f.B)[:, 0]
         off += k
-    return Af, Bf
+    return Af, _filter_input_matrix(filters)
 
 
 def ideal_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> np.ndarray:

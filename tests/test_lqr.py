@@ -309,3 +309,60 @@ def test_a_cheaper_damper_roll_makes_the_gain_ask_the_dampers_for_roll(params):
     mean = np.full((1, 4), 0.25)  # the four dampers' common force: heave's gain stays
     assert damper_gain(cheap, mean, heave) == pytest.approx(damper_gain(shipped, mean, heave), rel=1e-4)
     assert all(r["stable"] for r in robust_stability_grid("lqr-ca", cheap, params))
+
+
+def _closed_loop_poles(art, params) -> np.ndarray:
+    return np.linalg.eigvals(lqr.linear_closed_loop(art, params).A)
+
+
+def _pole_distance(poles: np.ndarray, reference: np.ndarray) -> float:
+    """The largest distance of a reference pole to its nearest pole, relative to its size (at least 1)."""
+    return max(float(np.min(np.abs(poles - z))) / max(1.0, abs(z)) for z in reference)
+
+
+def test_the_damper_roll_high_pass_prices_the_roll_force_by_frequency(params):
+    """The high-pass weight h on each axle's left-right damper force difference, s / (s + 2 pi f_c): far below
+    its corner the roll force costs f + h (the closed loop of the design with damper_roll_factor f + h), far above
+    it f (the design without the high-pass); h = 0 is no high-pass at all.  The filter is a controller state
+    driven by the gain's own request (``Du_s``), so the loop through it is the designed one."""
+    f, h = 0.3, 0.7
+    cheap = lqr.design(params, weights={"damper_roll_factor": f})
+    full = lqr.design(params, weights={"damper_roll_factor": f + h})
+    slow = lqr.design(params, weights={"damper_roll_factor": f, "damper_roll_highpass": (h, 1e-4)})
+    fast = lqr.design(params, weights={"damper_roll_factor": f, "damper_roll_highpass": (h, 1e5)})
+    assert slow.info["iso_filters"][-2:] == ["damper_roll_front", "damper_roll_rear"]
+    assert slow.info["n_filter_states"] == cheap.info["n_filter_states"] + 2
+    assert _pole_distance(_closed_loop_poles(slow, params), _closed_loop_poles(full, params)) < 1e-6  # 8e-8
+    assert _pole_distance(_closed_loop_poles(fast, params), _closed_loop_poles(cheap, params)) < 1e-3  # 2e-5
+    # between the two: neither (the distance of the two ends is 0.08)
+    mid = lqr.design(params, weights={"damper_roll_factor": f, "damper_roll_highpass": (h, 10.0)})
+    assert min(_pole_distance(_closed_loop_poles(mid, params), _closed_loop_poles(a, params))
+               for a in (cheap, full)) > 1e-2
+    off = lqr.design(params, weights={"damper_roll_factor": f, "damper_roll_highpass": (0.0, 5.0)})
+    assert np.array_equal(off.matrices["K"], cheap.matrices["K"]) and "Du_s" not in off.matrices
+    # the high-pass reads the request, not the delivered force: its rows are in Du_s only
+    Du_s, Da = mid.matrices["Du_s"], mid.matrices["Da"]
+    assert np.array_equal(Du_s[3:, :4], _LEFT_RIGHT) and not Du_s[:3].any() and not Da[3:].any()
+    for bad in ((-0.1, 5.0), (0.7, 0.0)):
+        with pytest.raises(ValueError, match="damper_roll_highpass"):
+            lqr.design(params, weights={"damper_roll_highpass": bad})
+
+
+def test_the_run_time_high_pass_is_the_design_filter_of_the_gain_request(params):
+    """At run time the high-pass state follows the ZOH filter of the left-right difference of the damper request
+    u_d the gain computed (before the boost and the allocation), one sample late, as the ZOH implies."""
+    art = lqr.design(params, weights={"allocation": "qp", "damper_roll_factor": 0.3,
+                                      "damper_roll_highpass": (0.7, 5.0)})
+    law = lqr.LqrCaController(art, params)
+    rng = np.random.default_rng(3)
+    T, w_c = law.sample_time, 2 * np.pi * 5.0
+    a, b = np.exp(-w_c * T), (1 - np.exp(-w_c * T)) / w_c  # ZOH of x' = -w_c x + s
+    x_hp = np.zeros(2)
+    for _ in range(50):
+        meas = 0.01 * rng.standard_normal(20)
+        xi = law._x.copy()  # the law's states before the step: the car part is the measurement
+        assert np.allclose(xi[-2:], x_hp, rtol=1e-12, atol=1e-15)
+        xi[:14] = meas[:14]
+        law.step(meas)
+        u = law._U @ meas[18:20] - law._K @ (xi - law._X @ meas[18:20])
+        x_hp = a * x_hp + b * (_LEFT_RIGHT @ u[:4])

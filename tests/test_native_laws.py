@@ -45,6 +45,8 @@ CASES = {
         "allocation": "qp", "iso": ISO, "damper_boost": 1.7, "end_stop_margin_m": 0.06,
         "r": {"arb": (1.0, 3095.0), "arb_warp": (3.0, 3095.0)}}),
     "lqr thesis CA, ISO filters": ("lqr-ca", {"allocation": "thesis", "iso": ISO}),
+    "lqr qp, ISO filters, damper roll high-pass": ("lqr-ca", {
+        "allocation": "qp", "iso": ISO, "damper_roll_factor": 0.3, "damper_roll_highpass": (0.7, 5.0)}),
     "lqr thesis weights": ("lqr-ca", {}),
     "lqr arb-command model, qp, ISO filters": ("lqr-ca", {
         "model": "arb-command", "allocation": "qp", "iso": ISO, "q1": {**lqr.THESIS_WEIGHTS["q1"],

@@ -240,6 +240,14 @@ def test_the_damper_roll_problem_adds_the_factor_to_the_arb_lag_share_problem():
     weights = roll.spec([p.start for p in roll.parameters])["weights"]
     assert weights["damper_roll_factor"] == pytest.approx(0.3) and weights["arb_lag_share"] == pytest.approx(1.5)
     assert roll.fingerprint() != share.fingerprint()
+    # ...+high-pass: the high-pass weight's size and corner as a 16th and 17th scalar
+    hp = comfort.problem("lqr-ca", {}, ["two-bumps"], model="arb-lag-share+damper-roll+high-pass")
+    assert [p.name for p in hp.parameters] == [p.name for p in roll.parameters] + [
+        "damper roll high-pass size", "damper roll high-pass corner"]
+    assert [p.path for p in hp.parameters[-2:]] == [("damper_roll_highpass", 0), ("damper_roll_highpass", 1)]
+    weights = hp.spec([p.start for p in hp.parameters])["weights"]
+    assert list(weights["damper_roll_highpass"]) == pytest.approx([0.35, 5.0])
+    assert weights["damper_roll_factor"] == pytest.approx(0.3)
 
 
 def test_a_warm_start_takes_the_design_model_its_record_names(tmp_path):

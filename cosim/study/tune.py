@@ -122,7 +122,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the design model searched (default: the one the --start record names, else thesis); "
                         "lqr-ca: arb-command adds the ARB command-rate weight, arb-lag-share the allocation's share "
                         "of the ARB lag, arb-lag-share+damper-roll also the R factor on the dampers' left-right "
-                        "force difference; hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road "
+                        "force difference, ...+high-pass also a high-pass weight on that difference (size, corner); "
+                        "hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road "
                         "adds a common-mode heave road and its size, roll-road a roll road and its size, feedforward "
                         "the static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
                         "low-frequency factor, arb-lag-share the allocation's share of the ARB lag")

@@ -236,11 +236,16 @@ def lqr_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
     if arb_command:
         consts += c_scalar("SAMPLE_TIME", law.sample_time, "controller sample time T [s] (ARB command integration)")
     if nf:
-        consts += (c_array("AFD", law._Afd, "ISO filters, ZOH: x_f+ = Afd x_f + Bfd a (W_k heave, W_e roll/pitch)")
-                   + c_array("BFD", law._Bfd, "Bfd (inputs: heave, roll, pitch acceleration)")
-                   + c_array("CA", law._Ca, "body accelerations of the design model: a = Ca x + Da F + Dma w_m")
+        consts += (f"#define NS {law._Ca.shape[0]} /* shaping filter inputs: 3 body accelerations"
+                   " (+ 2 axle damper force differences) */\n"
+                   + c_array("AFD", law._Afd, "shaping filters, ZOH: x_f+ = Afd x_f + Bfd a (W_k heave, W_e roll/pitch"
+                             ", damper roll high-pass)")
+                   + c_array("BFD", law._Bfd, "Bfd (inputs: heave, roll, pitch acceleration, F_l - F_r per axle)")
+                   + c_array("CA", law._Ca, "filter inputs of the design model: a = Ca x + Da F + Dma w_m")
                    + c_array("DA", law._Da, "Da (the six actuator force deviations)")
                    + c_array("DMA", law._Dma, "Dma (a_x, a_y)"))
+        if law._Dus is not None:
+            consts += c_array("DUS", law._Dus, "Du_s: the high-pass inputs from the gain's forces (F_l - F_r)")
     shared = qp and _shares_arb_lag(law)
     if qp:
         consts += (_qp_constants(law._metric)
@@ -284,20 +289,22 @@ static void state_feedback(const LawState *s, const double *y, double u[6]) {
 """
     if nf:
         body += r"""
-/* Stage 2: ISO filter states from the model's body accelerations with the delivered actuator forces. */
-static void iso_filters(LawState *s, const double *y, const LawLimits *lim) {
-    double delivered[6], a1[3], a2[3], a3[3], acc[3], f1[NF], f2[NF];
+/* Stage 2: shaping filter states (ISO weightings, damper roll high-pass) from the model with the delivered forces. */
+static void iso_filters(LawState *s, const double *y, const LawLimits *lim, const double *f) {
+    double delivered[6], a1[NS], a2[NS], a3[NS], acc[NS], f1[NF], f2[NF];
     const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
     int i;
     for (i = 0; i < 4; i++) delivered[i] = (s->c_hat[i] - lim->c_nominal) * y[Y_DEFL_RATE_FL + i];
     delivered[4] = s->f_hat[0];
     delivered[5] = s->f_hat[1];
-    mat_vec(3, 14, &CA[0][0], y, a1);
-    mat_vec(3, 6, &DA[0][0], delivered, a2);
-    mat_vec(3, 2, &DMA[0][0], wm, a3);
-    for (i = 0; i < 3; i++) acc[i] = a1[i] + a2[i] + a3[i];
-    mat_vec(NF, NF, &AFD[0][0], s->xf, f1);
-    mat_vec(NF, 3, &BFD[0][0], acc, f2);
+    mat_vec(NS, 14, &CA[0][0], y, a1);
+    mat_vec(NS, 6, &DA[0][0], delivered, a2);
+    mat_vec(NS, 2, &DMA[0][0], wm, a3);
+    for (i = 0; i < NS; i++) acc[i] = a1[i] + a2[i] + a3[i];
+""" + (r"""    mat_vec(NS, 6, &DUS[0][0], f, a1); /* the damper-roll high-pass: the gain's own forces */
+    for (i = 0; i < NS; i++) acc[i] += a1[i];
+""" if law._Dus is not None else "    (void)f;\n") + r"""    mat_vec(NF, NF, &AFD[0][0], s->xf, f1);
+    mat_vec(NF, NS, &BFD[0][0], acc, f2);
     for (i = 0; i < NF; i++) s->xf[i] = f1[i] + f2[i];
 }
 """
@@ -321,7 +328,7 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     state_feedback(s, y, f);
 """
     if nf:
-        body += "    iso_filters(s, y, lim);\n"
+        body += "    iso_filters(s, y, lim, f);\n"
     if arb_command:
         body += r"""    /* arb-command: f[4], f[5] are the ARB command rates; the request is the integrated command */
     f[4] = s->u_arb[0] + SAMPLE_TIME * f[4];
