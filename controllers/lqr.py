@@ -245,9 +245,14 @@ def iso_filters(weights: dict):
     return out
 
 
+def _n_shaping_inputs(filters) -> int:
+    """3 (the body accelerations), or 5 when a damper-roll high-pass reads the damper force differences."""
+    return 5 if any(row > 2 for _, row, _, _ in filters) else 3
+
+
 def _shaping_inputs(A, B, Bm, filters):
     """(C_s, D_s, D_ms): the shaping filters' inputs s = C_s x + D_s u + D_ms w_m of a model (A, B, B_m)."""
-    rows = 5 if any(row > 2 for _, row, _, _ in filters) else 3
+    rows = _n_shaping_inputs(filters)
     acc_rows = [1, 3, 5]
     Cs, Ds, Dms = np.zeros((rows, A.shape[1])), np.zeros((rows, B.shape[1])), np.zeros((rows, Bm.shape[1]))
     Cs[:3], Ds[:3], Dms[:3] = A[acc_rows], B[acc_rows], Bm[acc_rows]
@@ -723,7 +728,7 @@ def linear_closed_loop(artifact: DesignArtifact, params: VehicleParams) -> contr
 def _filter_input_matrix(filters) -> np.ndarray:
     """B_f of the stacked shaping filters, one column per shaping input (:func:`_shaping_inputs`)."""
     nf = sum(f.nstates for _, _, f, _ in filters)
-    Bf = np.zeros((nf, 5 if any(row > 2 for _, row, _, _ in filters) else 3))
+    Bf = np.zeros((nf, _n_shaping_inputs(filters)))
     off = 0
     for _, row, f, _ in filters:
         Bf[off:off + f.nstates, row] = np.asarray(f.B)[:, 0]
