@@ -168,7 +168,7 @@ THESIS_WEIGHTS: dict = {
     # optional "damper_roll_factor": R of each axle's left-right damper force difference over R of its sum
     # (absent = 1; cost_matrices)
     # optional "damper_roll_highpass": (h, f_c) a high-pass weight on each axle's left-right damper force
-    # difference above f_c [Hz] (absent or h = 0 = off; iso_filters)
+    # difference above f_c [Hz] (absent or h = 0 = off; shaping_filters)
     # optional "end_stop_margin_m": travel guard (controllers.allocation.end_stop_damping), c_max on a corner
     # within this distance of its bump / rebound stop and moving towards it; absent or 0 = off
 }
@@ -221,7 +221,7 @@ _ISO_SIGNALS = (("heave_wk", "Wk", 0), ("roll_we", "We", 1), ("pitch_we", "We", 
 _DAMPER_ROLL_ROWS = (("damper_roll_front", 3, (0, 1)), ("damper_roll_rear", 4, (2, 3)))
 
 
-def iso_filters(weights: dict):
+def shaping_filters(weights: dict):
     """The shaping filters of a weight set: list of (key, input row, StateSpace, weight).
 
     The ISO 2631-1 weightings on the body accelerations (rows 0-2) and, with the optional weight
@@ -443,7 +443,7 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: dict | Non
         raise ValueError(f"unknown allocation {w['allocation']!r} (use one of {ALLOCATIONS})")
     A, B, Bm = design_model(params, w["model"])
     Q1, Q2, R = cost_matrices(params, w)
-    filters = iso_filters(w) if w["model"] in ("thesis", "arb-command") else []
+    filters = shaping_filters(w) if w["model"] in ("thesis", "arb-command") else []
     if filters:
         Aa, Ba, Bma, Qt, Rt, Nt = shaped_problem(A, B, Bm, Q1, Q2, R, filters)
         K, P, E = (np.asarray(v) for v in control.lqr(Aa, Ba, Qt, Rt, Nt))
@@ -738,7 +738,7 @@ def _filter_input_matrix(filters) -> np.ndarray:
 
 def _continuous_filters(artifact: DesignArtifact):
     """Continuous (A_f, B_f) of the shaping filters, rebuilt from the weights."""
-    filters = iso_filters(_weights(artifact.info["weights"]))
+    filters = shaping_filters(_weights(artifact.info["weights"]))
     nf = sum(f.nstates for _, _, f, _ in filters)
     Af = np.zeros((nf, nf))
     off = 0
@@ -771,6 +771,6 @@ def summary(artifact: DesignArtifact) -> dict:
     }
 
 
-__all__ = ["DESIGN_VERSION", "DEFAULT_WEIGHTS", "THESIS_WEIGHTS", "iso_filters", "shaped_problem", "design_inputs",
+__all__ = ["DESIGN_VERSION", "DEFAULT_WEIGHTS", "THESIS_WEIGHTS", "shaping_filters", "shaped_problem", "design_inputs",
            "design", "design_model", "cost_matrices", "lqr_state_derivative", "feedforward_maps", "LqrCaController",
            "linear_closed_loop", "ideal_closed_loop", "summary"]

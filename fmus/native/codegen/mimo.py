@@ -290,7 +290,7 @@ static void state_feedback(const LawState *s, const double *y, double u[6]) {
     if nf:
         body += r"""
 /* Stage 2: shaping filter states (ISO weightings, damper roll high-pass) from the model with the delivered forces. */
-static void iso_filters(LawState *s, const double *y, const LawLimits *lim, const double *f) {
+static void shaping_filters(LawState *s, const double *y, const LawLimits *lim, const double *f) {
     double delivered[6], a1[NS], a2[NS], a3[NS], acc[NS], f1[NF], f2[NF];
     const double wm[2] = {y[Y_A_X], y[Y_A_Y]};
     int i;
@@ -328,7 +328,7 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     state_feedback(s, y, f);
 """
     if nf:
-        body += "    iso_filters(s, y, lim, f);\n"
+        body += "    shaping_filters(s, y, lim, f);\n"
     if arb_command:
         body += r"""    /* arb-command: f[4], f[5] are the ARB command rates; the request is the integrated command */
     f[4] = s->u_arb[0] + SAMPLE_TIME * f[4];
