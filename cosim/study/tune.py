@@ -109,7 +109,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="designed controller with a tuning problem (controllers/comfort.py: lqr-ca, hinf-ca)")
     p.add_argument("--scenario", action="append",
                    help="training scenario, built-in name or file (repeatable; default: the ten built-ins)")
-    p.add_argument("--budget", type=int, default=140, help="candidate evaluations (default 140)")
+    p.add_argument("--budget", type=int, default=140,
+                   help="candidate evaluations (default 140); compass: the start point counts one and polls run "
+                        "whole (2 per scalar each), so the last poll may go past the budget")
     p.add_argument("--popsize", type=int, default=10, help="CMA-ES population (default 10)")
     p.add_argument("--method", default="cma", choices=METHODS,
                    help="cma: CMA-ES over all scalars (default); compass: compass search from the start point, "
