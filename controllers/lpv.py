@@ -55,6 +55,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from plant.params import VehicleParams, ride_parameters
+from plant.signals import MEASUREMENTS
 
 from . import lmi
 from .allocation import ArbRateLimit
@@ -63,6 +64,8 @@ from .artifact import DesignArtifact
 from .generalized_plant import ay_feedforward_gain
 from .lpv_model import LpvPlant, LpvWeights, box_coordinates, box_vertices, lpv_generalized_plant
 from .tuning import artifact_record, load_tuned, record_digest
+
+_IDX_AY = MEASUREMENTS.index("a_y")  # the measured lateral acceleration
 
 DESIGN_VERSION = "lpv-2"
 CONTROLLER_NAME = "lpv-hinf"
@@ -359,7 +362,7 @@ class LpvHinfController:
             if big.any():
                 cu = np.where(big, cu * self._rho_max / np.maximum(np.abs(v), self._rho_max), cu)
         c = np.clip(self._c0 + cu, self._c_min, self._c_max)
-        f = u[4:] if self._ay_ff is None else u[4:] + self._ay_ff * meas[19]   # meas[19]: a_y
+        f = u[4:] if self._ay_ff is None else u[4:] + self._ay_ff * meas[_IDX_AY]
         f = np.clip(f, -self._f_max, self._f_max)
         cmd = [float(c[0]), float(c[1]), float(c[2]), float(c[3])] + self._arb_limit(f[0], f[1])
         if self._anti_windup:
