@@ -1,7 +1,8 @@
 """Issue 11 targets: the MIMO controllers against the best semi-active baseline on the ISO 2631 metrics.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
-        [--sets training,validation,heavy] [--thesis-allocation] [--record OUT/tuning.json ...] [--processes 2]
+        [--sets training,validation,heavy,holdout,holdout-heavy] [--thesis-allocation]
+        [--record OUT/tuning.json ...] [--processes 2]
         [--json build/comfort/targets.json]
 
 For every designed controller (its shipped default weight set, i.e. the tuned one) and every case set it prints
@@ -18,7 +19,10 @@ the (scenario, metric) table of ratios to the best of Skyhook / Groundhook / ADD
 
 Case sets: ``training`` = the ten built-ins (what the tuning saw); ``validation`` = other seeds and speeds
 (controllers.evaluation.VALIDATION_VARIANTS), nominal car; ``heavy`` = the built-ins and the variants on a car
-15 % heavier (sprung mass, Ixx, Iyy), which the designs do not know (the baselines run on the same car).
+15 % heavier (sprung mass, Ixx, Iyy), which the designs do not know (the baselines run on the same car);
+``holdout`` = further seeds and speeds (controllers.evaluation.HOLDOUT_VARIANTS), nominal car, and
+``holdout-heavy`` the same on the heavier car: added once the validation set and the heavier car had been used to
+judge several candidates (benchmarks/results/holdout-protocol.md).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
 adds the chosen weights of a tuning record (``cosim tune``'s ``OUT/tuning.json``) as one more column, so a tuning
 result is judged on the validation cases before it is shipped.
@@ -50,6 +54,10 @@ def case_sets(names):
             out[n] = (ev.validation_scenarios(), {})
         elif n == "heavy":
             out[n] = (list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios(), ev.heavy_car())
+        elif n == "holdout":
+            out[n] = (ev.holdout_scenarios(), {})
+        elif n == "holdout-heavy":
+            out[n] = (ev.holdout_scenarios(), ev.heavy_car())
         else:
             raise SystemExit(f"unknown case set {n!r}")
     return out
@@ -204,7 +212,7 @@ def _record_label(path: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="lqr-ca,hinf-ca,lpv-hinf")
-    ap.add_argument("--sets", default="training,validation,heavy")
+    ap.add_argument("--sets", default="training,validation,heavy,holdout,holdout-heavy")
     ap.add_argument("--thesis-allocation", action="store_true")
     ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
                     help="also evaluate the chosen weights of this tuning record (repeatable)")

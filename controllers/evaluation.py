@@ -79,13 +79,16 @@ def scenario_name(entry: str | dict) -> str:
 
 
 def variant(name: str, new_name: str, *, speed_kmh: float | None = None, seed: int | None = None,
-            duration_s: float | None = None) -> dict:
-    """A generated scenario: a built-in with another speed, road seed or duration (``{"name", "toml"}``)."""
+            duration_s: float | None = None, role: str = "validation") -> dict:
+    """A generated scenario: a built-in with another speed, road seed or duration (``{"name", "toml"}``).
+
+    ``role`` names the case set in the scenario's description (``"validation"``, ``"hold-out"``).
+    """
     import re
 
     text = builtin_scenario_text(name)
     text = re.sub(r'^name = ".*"', f'name = "{new_name}"', text, count=1, flags=re.M)
-    text = re.sub(r'^description = "(.*)"', lambda m: f'description = "{m.group(1)} [validation variant of '
+    text = re.sub(r'^description = "(.*)"', lambda m: f'description = "{m.group(1)} [{role} variant of '
                   f'{name}]"', text, count=1, flags=re.M)
     for key, value in (("speed_kmh", speed_kmh), ("seed", seed), ("duration_s", duration_s)):
         if value is not None:
@@ -117,6 +120,25 @@ VALIDATION_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "val-turn-180-70", {"speed_kmh": 70.0, "duration_s": 24.0}),
     ("turn-180-steer", "val-turn-180-steer-70", {"speed_kmh": 70.0, "duration_s": 24.0}),
 )
+#: hold-out road and manoeuvre variants (issue 11): seeds and speeds that neither the tuning nor any judging of a
+#: candidate has seen.  Added after three candidates had been judged on the validation set and the heavier car,
+#: which are from then on selection data; each candidate lineage is tested on these once
+#: (benchmarks/results/holdout-protocol.md).  Fixed before any run on them.
+HOLDOUT_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold-iso8608-a-130-s31", {"speed_kmh": 130.0, "seed": 31}),
+    ("iso8608-a-100", "hold-iso8608-a-80-s32", {"speed_kmh": 80.0, "seed": 32}),
+    ("iso8608-b-80", "hold-iso8608-b-120-s33", {"speed_kmh": 120.0, "seed": 33}),
+    ("iso8608-b-80", "hold-iso8608-b-50-s34", {"speed_kmh": 50.0, "seed": 34}),
+    ("iso8608-c-60", "hold-iso8608-c-100-s35", {"speed_kmh": 100.0, "seed": 35}),
+    ("iso8608-c-60", "hold-iso8608-c-50-s36", {"speed_kmh": 50.0, "seed": 36}),
+    ("iso8608-d-40", "hold-iso8608-d-60-s37", {"speed_kmh": 60.0, "seed": 37}),
+    ("iso8608-d-40", "hold-iso8608-d-20-s38", {"speed_kmh": 20.0, "seed": 38}),
+    ("iso8608-e-20", "hold-iso8608-e-25-s39", {"speed_kmh": 25.0, "seed": 39}),
+    ("ramp", "hold-ramp-50", {"speed_kmh": 50.0}),
+    ("two-bumps", "hold-two-bumps-50", {"speed_kmh": 50.0}),
+    ("turn-180", "hold-turn-180-80", {"speed_kmh": 80.0, "duration_s": 22.0}),
+    ("turn-180-steer", "hold-turn-180-steer-80", {"speed_kmh": 80.0, "duration_s": 22.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -124,6 +146,11 @@ HEAVY_CAR_FACTOR = 1.15
 def validation_scenarios() -> list[dict]:
     """The generated validation scenarios (nominal car)."""
     return [variant(base, name, **kw) for base, name, kw in VALIDATION_VARIANTS]
+
+
+def holdout_scenarios() -> list[dict]:
+    """The generated hold-out scenarios (nominal car; :data:`HOLDOUT_VARIANTS`)."""
+    return [variant(base, name, role="hold-out", **kw) for base, name, kw in HOLDOUT_VARIANTS]
 
 
 def heavy_car() -> dict:

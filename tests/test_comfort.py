@@ -39,6 +39,27 @@ def test_validation_scenarios_differ_from_training_and_outlast_their_run():
     assert heavy == pytest.approx({"mass": 1.15 * p.mass, "ixx": 1.15 * p.ixx, "iyy": 1.15 * p.iyy})
 
 
+def test_holdout_scenarios_are_new_cases_and_outlast_their_run():
+    """The hold-out set shares no road seed and no (base, speed) case with training or validation."""
+    def case(entry):
+        sc = ev.scenario_of(entry)
+        return sc, (sc.road.random.seed if sc.road.random else None)
+
+    seen_seeds = {seed for e in list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios() if (seed := case(e)[1])}
+    seen_cases = {(base, kw.get("speed_kmh")) for base, _, kw in ev.VALIDATION_VARIANTS}
+    seen_cases |= {(name, ev.scenario_of(name).speed_m_s * 3.6) for name in ev.TRAINING_SCENARIOS}
+    hold = ev.holdout_scenarios()
+    assert len({h["name"] for h in hold}) == len(hold) == len(ev.HOLDOUT_VARIANTS)
+    for (base, name, kw), h in zip(ev.HOLDOUT_VARIANTS, hold):
+        sc, seed = case(h)
+        assert sc.name == name and name.startswith("hold-") and "[hold-out variant of" in h["toml"]
+        assert sc.speed_m_s * 3.6 == pytest.approx(kw["speed_kmh"])
+        assert not any(b == base and v == pytest.approx(kw["speed_kmh"]) for b, v in seen_cases if v)
+        if sc.road.random is not None:
+            assert seed not in seen_seeds
+            assert sc.road.random.length_m >= sc.speed_m_s * sc.duration_s + sc.road.random.fade_m
+
+
 def test_command_violations_count_commands_outside_the_limits():
     p = load_params()
     names = ["c_cmd_fl", "c_cmd_fr", "c_cmd_rl", "c_cmd_rr", "arb_cmd_front", "arb_cmd_rear"]
