@@ -2,7 +2,7 @@
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
         [--sets training,validation,heavy,holdout,holdout-heavy] [--thesis-allocation]
-        [--record OUT/tuning.json ...] [--processes 2]
+        [--record OUT/tuning.json ...] [--samples K] [--processes 2]
         [--json build/comfort/targets.json]
 
 For every designed controller (its shipped default weight set, i.e. the tuned one) and every case set it prints
@@ -22,7 +22,9 @@ Case sets: ``training`` = the ten built-ins (what the tuning saw); ``validation`
 15 % heavier (sprung mass, Ixx, Iyy), which the designs do not know (the baselines run on the same car);
 ``holdout`` = further seeds and speeds (controllers.evaluation.HOLDOUT_VARIANTS), nominal car, and
 ``holdout-heavy`` the same on the heavier car: added once the validation set and the heavier car had been used to
-judge several candidates (benchmarks/results/holdout-protocol.md).
+judge several candidates (benchmarks/results/holdout-protocol.md).  ``--samples K`` judges each random-road
+case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
+moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
 adds the chosen weights of a tuning record (``cosim tune``'s ``OUT/tuning.json``) as one more column, so a tuning
 result is judged on the validation cases before it is shipped.
@@ -63,8 +65,9 @@ def case_sets(names):
     return out
 
 
-def check(runs: dict, ref: dict, scenarios) -> dict:
-    """Pairs and target checks of one controller on one case set."""
+def check(runs: dict, ref: dict, scenarios, case_of: dict | None = None) -> dict:
+    """Pairs and target checks of one controller on one case set; with ``case_of`` (``--samples``) the pairs of
+    a case's road samples are first merged into their mean (``controllers.evaluation.mean_over_samples``)."""
     names = [ev.scenario_name(s) for s in scenarios]
     pairs, hard = [], []
     for s in names:
@@ -91,6 +94,8 @@ def check(runs: dict, ref: dict, scenarios) -> dict:
             pairs.append({"scenario": s, "metric": k, "value": v, "ratio": v / bv, "best": best,
                           "to_passive": v / pv, "to_skyhook": v / sky,
                           "random_road": "iso8608" in s})
+    if case_of:
+        pairs = ev.mean_over_samples(pairs, case_of)
     vr = [p for p in pairs if p["metric"] in (VERTICAL, ROLL)]
     pitch = [p for p in pairs if p["metric"] == PITCH]
     wins = sum(p["ratio"] <= 1.0 for p in vr)
@@ -139,7 +144,7 @@ def tuning_times(controllers) -> dict:
     return out
 
 
-def print_set(name, results, ref, scenarios, labels, runs):
+def print_set(name, results, ref, scenarios, labels, runs, samples=None):
     print(f"\n## {name}\n")
     names = [ev.scenario_name(s) for s in scenarios]
     head = "| scenario | metric | passive | best baseline | " + " | ".join(labels) + " |"
@@ -154,7 +159,8 @@ def print_set(name, results, ref, scenarios, labels, runs):
             cells = []
             for lab in labels:
                 p = next((p for p in results[lab]["pairs"] if p["scenario"] == s and p["metric"] == k), None)
-                cells.append("-" if p is None else f"{p['ratio']:.3f}" + ("" if p["ratio"] <= 1 else " *"))
+                spread = f" ±{p['ratio_std']:.3f}" if p is not None and p.get("samples", 1) > 1 else ""
+                cells.append("-" if p is None else f"{p['ratio']:.3f}{spread}" + ("" if p["ratio"] <= 1 else " *"))
             print(f"| {s} | {SHORT[k]} | {pv:.4f} | {best} {bv:.4f} | " + " | ".join(cells) + " |")
     print("\n(ratio = controller / best baseline; * above 1)\n")
     print("| controller | T1 wins (vert+roll) | T1 worst | T1 | T2 vert <= Skyhook all roads | T3 worst pitch | "
@@ -169,7 +175,7 @@ def print_set(name, results, ref, scenarios, labels, runs):
               f"{r['T5_fmvss126_pass']} | {'ok' if r['T5_hard_ok'] else '; '.join(r['hard'])} |")
     t2 = any(results[lab]["T2_vertical_le_skyhook_all_roads"] for lab in labels)
     print(f"\nT2 (>= 1 MIMO controller with W_k <= Skyhook on every ISO 8608 road): {'pass' if t2 else 'FAIL'}")
-    print_stop_contacts(runs, ref, names)
+    print_stop_contacts(runs, ref, [ev.scenario_name(s) for s in samples] if samples else names)
 
 
 def print_stop_contacts(runs: dict, ref: dict, names) -> None:
@@ -216,6 +222,9 @@ def main() -> None:
     ap.add_argument("--thesis-allocation", action="store_true")
     ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
                     help="also evaluate the chosen weights of this tuning record (repeatable)")
+    ap.add_argument("--samples", type=int, default=1, metavar="K",
+                    help="judge each random-road case on K road samples (its seed, then seed + 1000 i) by the "
+                         "mean of the per-sample ratios (default 1: the case's own sample)")
     ap.add_argument("--processes", type=int, default=2)
     ap.add_argument("--json", default=str(ROOT / "build" / "comfort" / "targets.json"))
     args = ap.parse_args()
@@ -232,18 +241,24 @@ def main() -> None:
             raise SystemExit(f"--record {path}: not a readable tuning record ({type(exc).__name__}: {exc})") from None
     out = {"sets": {}}
     t_start = time.perf_counter()
+    if args.samples < 1:
+        raise SystemExit(f"--samples {args.samples}: must be at least 1")
     for set_name, (scenarios, car) in case_sets(args.sets.split(",")).items():
-        ref = ev.reference(scenarios, car, processes=args.processes)
-        specs = [{"controller": c, "weights": w, "scenarios": scenarios, "params": car, "grid": set_name == "training"}
+        samples, case_of = ev.road_samples(scenarios, args.samples)
+        ref = ev.reference(samples, car, processes=args.processes)
+        specs = [{"controller": c, "weights": w, "scenarios": samples, "params": car, "grid": set_name == "training"}
                  for _, c, w in variants]
         results = ev.evaluate_batch(specs, args.processes)
         checks = {}
         for (lab, _, _), r in zip(variants, results):
-            checks[lab] = check(r["runs"], ref, scenarios)
+            checks[lab] = check(r["runs"], ref, samples, case_of if args.samples > 1 else None)
             checks[lab]["design"] = r["design"]
-        print_set(f"{set_name} ({len(scenarios)} scenarios" + (", car mass/Ixx/Iyy x 1.15)" if car else ")"),
-                  checks, ref, scenarios, [v[0] for v in variants],
-                  runs={lab: r["runs"] for (lab, _, _), r in zip(variants, results)})
+        title = f"{set_name} ({len(scenarios)} scenarios" + (", car mass/Ixx/Iyy x 1.15" if car else "")
+        if args.samples > 1:
+            title += (f"; each random road the mean of {args.samples} samples, the passive and best-baseline "
+                      "columns its first sample's")
+        print_set(title + ")", checks, ref, scenarios, [v[0] for v in variants],
+                  runs={lab: r["runs"] for (lab, _, _), r in zip(variants, results)}, samples=samples)
         out["sets"][set_name] = checks
     syn = synthesis_times(controllers)
     tun = tuning_times(controllers)

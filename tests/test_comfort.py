@@ -60,6 +60,44 @@ def test_holdout_scenarios_are_new_cases_and_outlast_their_run():
             assert sc.road.random.length_m >= sc.speed_m_s * sc.duration_s + sc.road.random.fade_m
 
 
+def test_road_samples_reseed_only_the_random_roads_and_keep_the_case():
+    """--samples K: each random-road case K times (its own seed first, then seed + 1000 i), the rest once."""
+    cases = ["ramp", "iso8608-c-60", ev.holdout_scenarios()[0]]
+    samples, case_of = ev.road_samples(cases, 3)
+    names = [ev.scenario_name(s) for s in samples]
+    hold = ev.HOLDOUT_VARIANTS[0][1]
+    assert names == ["ramp", "iso8608-c-60", "iso8608-c-60~1", "iso8608-c-60~2", hold, f"{hold}~1", f"{hold}~2"]
+    assert case_of == {n: n.split("~")[0] for n in names}
+    for case in ("iso8608-c-60", hold):
+        group = [ev.scenario_of(s) for s in samples if case_of[ev.scenario_name(s)] == case]
+        seeds = [sc.road.random.seed for sc in group]
+        assert seeds == [seeds[0] + i * ev.SAMPLE_SEED_STEP for i in range(3)]
+        # the same case in everything but the seed: speed, duration, road class and length
+        assert len({(sc.speed_m_s, sc.duration_s, sc.road.random.road_class, sc.road.random.length_m)
+                    for sc in group}) == 1
+    assert ev.road_samples(cases, 1) == (cases, {n: n for n in ["ramp", "iso8608-c-60", hold]})
+    with pytest.raises(ValueError, match="no random road seed"):
+        ev.reseeded("ramp", 7, "ramp-7")
+    with pytest.raises(ValueError, match=">= 1"):
+        ev.road_samples(cases, 0)
+
+
+def test_mean_over_samples_averages_the_paired_ratios_per_case():
+    pairs = [{"scenario": "c", "metric": "m", "value": 1.0, "ratio": 0.9, "to_passive": 0.5, "to_skyhook": 1.0,
+              "best": "skyhook"},
+             {"scenario": "c~1", "metric": "m", "value": 3.0, "ratio": 1.3, "to_passive": 0.7, "to_skyhook": 1.2,
+              "best": "add"},
+             {"scenario": "d", "metric": "m", "value": 2.0, "ratio": 1.1, "to_passive": 0.6, "to_skyhook": 1.1,
+              "best": "add"}]
+    out = {p["scenario"]: p for p in ev.mean_over_samples(pairs, {"c": "c", "c~1": "c", "d": "d"})}
+    assert set(out) == {"c", "d"}
+    assert out["c"]["ratio"] == pytest.approx(1.1) and out["c"]["value"] == pytest.approx(2.0)
+    assert out["c"]["to_passive"] == pytest.approx(0.6) and out["c"]["to_skyhook"] == pytest.approx(1.1)
+    assert out["c"]["samples"] == 2 and out["c"]["ratio_std"] == pytest.approx(np.std([0.9, 1.3], ddof=1))
+    assert out["c"]["best"] == "skyhook"  # the first sample's
+    assert out["d"] == dict(pairs[2], samples=1, ratio_std=0.0)
+
+
 def test_command_violations_count_commands_outside_the_limits():
     p = load_params()
     names = ["c_cmd_fl", "c_cmd_fr", "c_cmd_rl", "c_cmd_rr", "arb_cmd_front", "arb_cmd_rear"]
