@@ -178,7 +178,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     reference
         ``{controller: {scenario: metrics}}`` of passive and the four baselines.
     scenarios
-        The scenarios scored.
+        The scenarios scored: names, or the entries a tuning problem holds (a scenario file's ``{"name",
+        "toml"}``), which are scored by their name.
     loss_weight
         Score per vertical/roll pair above the best baseline (the T1 count).  The default, 0.02, makes the
         count a tie-breaker; 0.25 makes one more win worth a 0.05 rise of the worst ratio's hinge, so a search
@@ -187,6 +188,7 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         The W_e pitch ratio above which the pitch hinge acts.  The default is the T3 target, 1.2; a search that
         must not raise the worst pitch of the design it starts from sets that design's worst pitch here.
     """
+    scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
     runs = result.get("runs", {})
     hard: dict[str, float] = {}

@@ -34,6 +34,21 @@ def _first_tuning(out: Path) -> Path:
     return out
 
 
+def test_tune_takes_a_scenario_file(tmp_path):
+    """README: ``--scenario`` takes "built-in name or file"; a file's scenario is run and scored by its name."""
+    from controllers.evaluation import variant
+
+    short = variant("ramp", "ramp-from-a-file", duration_s=1.5)
+    path = tmp_path / "ramp-from-a-file.toml"
+    path.write_text(short["toml"])
+    done = _tune(tmp_path / "out", "--controller", "lqr-ca", "--scenario", str(path), "--budget", "2",
+                 "--popsize", "2", "--workers", "1")
+    assert done.returncode == 0, done.stderr
+    record = json.loads((tmp_path / "out" / RECORD_NAME).read_text())
+    assert record["evaluations"] == 2 and not record["best"]["breakdown"]["hard"]
+    assert {key.split("|")[0] for key in record["best"]["breakdown"]["ratios"]} == {"ramp-from-a-file"}
+
+
 def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weights_and_resumes(tmp_path):
     """One short tuning (2 candidates, then resumed to 4): one test, so that the cluster runs once."""
     tuned = _first_tuning(tmp_path / "lqr")

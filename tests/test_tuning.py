@@ -65,6 +65,16 @@ def test_objective_counts_excited_pairs_against_the_best_baseline():
     assert score < HARD
 
 
+def test_a_scenario_file_s_entry_is_scored_by_its_name():
+    """A tuning problem holds a scenario file as ``{"name", "toml"}`` (``cosim tune --scenario FILE``); the runs are
+    keyed by name, and the entry scores as its name does."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    by_name = tuning.objective(result, REFERENCE, SCEN)
+    by_entry = tuning.objective(result, REFERENCE, [{"name": "road", "toml": "..."}, "turn"])
+    assert by_entry == by_name
+
+
 def test_the_loss_weight_prices_each_vertical_or_roll_pair_above_the_best_baseline():
     """Two of the three vertical/roll pairs lose (road roll 1.2, turn roll 1.5); the pitch pair's loss is not
     counted.  ``rescore`` recomputes a stored score under another weight without simulating again."""
