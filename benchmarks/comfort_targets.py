@@ -41,6 +41,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from controllers import evaluation as ev  # noqa: E402
+from controllers import tuning  # noqa: E402
 from controllers.tuning import EXCITED, PITCH, ROLL, VERTICAL  # noqa: E402
 
 SHORT = {VERTICAL: "W_k vert", ROLL: "W_e roll", PITCH: "W_e pitch"}
@@ -67,7 +68,7 @@ def case_sets(names):
 
 def check(runs: dict, ref: dict, scenarios, case_of: dict | None = None) -> dict:
     """Pairs and target checks of one controller on one case set; with ``case_of`` (``--samples``) the pairs of
-    a case's road samples are first merged into their mean (``controllers.evaluation.mean_over_samples``)."""
+    a case's road samples are first merged into their mean (``controllers.tuning.mean_over_samples``)."""
     names = [ev.scenario_name(s) for s in scenarios]
     pairs, hard = [], []
     for s in names:
@@ -95,7 +96,7 @@ def check(runs: dict, ref: dict, scenarios, case_of: dict | None = None) -> dict
                           "to_passive": v / pv, "to_skyhook": v / sky,
                           "random_road": "iso8608" in s})
     if case_of:
-        pairs = ev.mean_over_samples(pairs, case_of)
+        pairs = tuning.mean_over_samples(pairs, case_of)
     vr = [p for p in pairs if p["metric"] in (VERTICAL, ROLL)]
     pitch = [p for p in pairs if p["metric"] == PITCH]
     wins = sum(p["ratio"] <= 1.0 for p in vr)

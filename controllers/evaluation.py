@@ -182,7 +182,8 @@ def road_samples(scenarios: Sequence, samples: int) -> tuple[list, dict[str, str
     """Each random-road case of ``scenarios`` as ``samples`` road samples: the case itself, then its seed
     + i :data:`SAMPLE_SEED_STEP` (i = 1 ... samples - 1), named ``<case>~<i>``; deterministic cases once.
 
-    Returns the sample list and ``case_of`` (sample name -> case name), for :func:`mean_over_samples`.
+    Returns the sample list and ``case_of`` (sample name -> case name), for
+    :func:`controllers.tuning.mean_over_samples`.
     """
     if samples < 1:
         raise ValueError(f"road samples must be >= 1, not {samples}")
@@ -199,27 +200,6 @@ def road_samples(scenarios: Sequence, samples: int) -> tuple[list, dict[str, str
             out.append(reseeded(entry, road.seed + i * SAMPLE_SEED_STEP, sample))
             case_of[sample] = name
     return out, case_of
-
-
-def mean_over_samples(pairs: Sequence[dict], case_of: dict[str, str]) -> list[dict]:
-    """(scenario, metric) pairs of road samples merged into one pair per (case, metric).
-
-    Every numeric field (``value``, ``ratio``, ``to_passive``, ``to_skyhook``) becomes the mean over the case's
-    samples, each ratio taken against its own sample's reference (the comparison stays paired, sample by
-    sample); ``samples`` counts them and ``ratio_std`` is the samples' standard deviation of the ratio (0 for
-    one sample).  Other fields are the first sample's.
-    """
-    groups: dict[tuple[str, str], list[dict]] = {}
-    for p in pairs:
-        groups.setdefault((case_of[p["scenario"]], p["metric"]), []).append(p)
-    out = []
-    for (case, metric), group in groups.items():
-        merged = dict(group[0], scenario=case, samples=len(group))
-        for key in ("value", "ratio", "to_passive", "to_skyhook"):
-            merged[key] = float(np.mean([q[key] for q in group]))
-        merged["ratio_std"] = float(np.std([q["ratio"] for q in group], ddof=1)) if len(group) > 1 else 0.0
-        out.append(merged)
-    return out
 
 
 def write_validation_scenarios(folder: str | Path) -> list[Path]:

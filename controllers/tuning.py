@@ -160,8 +160,34 @@ def pair_ratios(runs: dict, reference: dict, scenarios: Sequence[str]) -> list[d
     return out
 
 
+_SAMPLE_MEANS = ("value", "ratio", "to_passive", "to_skyhook", "passive", "best_value")
+
+
+def mean_over_samples(pairs: Sequence[dict], case_of: dict[str, str]) -> list[dict]:
+    """(scenario, metric) pairs of road samples merged into one pair per (case, metric).
+
+    Each numeric field a pair has of ``value``, ``ratio``, ``to_passive``, ``to_skyhook``, ``passive`` and
+    ``best_value`` becomes the mean over the case's samples, each ratio taken against its own sample's reference
+    (the comparison stays paired, sample by sample); ``samples`` counts them and ``ratio_std`` is the samples'
+    standard deviation of the ratio (0 for one sample).  Other fields are the first sample's.
+    """
+    groups: dict[tuple[str, str], list[dict]] = {}
+    for p in pairs:
+        groups.setdefault((case_of[p["scenario"]], p["metric"]), []).append(p)
+    out = []
+    for (case, metric), group in groups.items():
+        merged = dict(group[0], scenario=case, samples=len(group))
+        for key in _SAMPLE_MEANS:
+            if key in merged:
+                merged[key] = float(np.mean([q[key] for q in group]))
+        merged["ratio_std"] = float(np.std([q["ratio"] for q in group], ddof=1)) if len(group) > 1 else 0.0
+        out.append(merged)
+    return out
+
+
 def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
-              loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH) -> tuple[float, dict]:
+              loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH,
+              case_of: dict[str, str] | None = None) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
@@ -187,6 +213,10 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     pitch_cap
         The W_e pitch ratio above which the pitch hinge acts.  The default is the T3 target, 1.2; a search that
         must not raise the worst pitch of the design it starts from sets that design's worst pitch here.
+    case_of
+        Sample name -> case name when the scenarios are several road samples of each case
+        (:func:`controllers.evaluation.road_samples`): each case's pairs are scored as their mean over its
+        samples (:func:`mean_over_samples`); the hard penalties count every sample.
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -214,6 +244,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     if any(k.startswith("failed") or k == "synthesis" for k in hard):
         return float(sum(hard.values())), {"hard": hard}
     pairs = pair_ratios(runs, reference, scenarios)
+    if case_of:
+        pairs = mean_over_samples(pairs, case_of)
     vr = [p for p in pairs if p["metric"] in (VERTICAL, ROLL)]
     pitch = [p for p in pairs if p["metric"] == PITCH]
     r_all = np.array([p["ratio"] for p in pairs])
@@ -270,6 +302,9 @@ class TuningProblem:
     car: dict = field(default_factory=dict)
     loss_weight: float = LOSS_WEIGHT  # the objective's score per vertical/roll pair above the best baseline
     pitch_cap: float = TARGET_PITCH   # the W_e pitch ratio above which the objective's pitch hinge acts
+    #: sample name -> case name when ``scenarios`` holds several road samples per case (the objective scores each
+    #: case by its samples' mean; :func:`controllers.evaluation.road_samples`); None: one sample per case
+    case_of: dict[str, str] | None = None
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -285,6 +320,8 @@ class TuningProblem:
             payload["loss_weight"] = self.loss_weight
         if self.pitch_cap != TARGET_PITCH:
             payload["pitch_cap"] = self.pitch_cap
+        if self.case_of:
+            payload["case_of"] = self.case_of
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -377,6 +414,7 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             "evaluations": 0, "generations": 0, **fields,
             "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
             "car": problem.car, "loss_weight": problem.loss_weight, "pitch_cap": problem.pitch_cap,
+            **({"case_of": dict(problem.case_of)} if problem.case_of else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
             "history": [], "candidates": [], "wall_time_s": 0.0}
 
@@ -391,7 +429,7 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     gen = record["generations"] + 1
     results = evaluate([problem.spec(x) for x in X])
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
-                        pitch_cap=problem.pitch_cap) for r in results]
+                        pitch_cap=problem.pitch_cap, case_of=problem.case_of) for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),

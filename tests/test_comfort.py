@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from controllers import evaluation as ev
+from controllers import tuning
 from controllers.weights import iso2631_design_filter
 from plant.iso2631 import weighting_magnitude
 from plant.params import load_params
@@ -89,7 +90,7 @@ def test_mean_over_samples_averages_the_paired_ratios_per_case():
               "best": "add"},
              {"scenario": "d", "metric": "m", "value": 2.0, "ratio": 1.1, "to_passive": 0.6, "to_skyhook": 1.1,
               "best": "add"}]
-    out = {p["scenario"]: p for p in ev.mean_over_samples(pairs, {"c": "c", "c~1": "c", "d": "d"})}
+    out = {p["scenario"]: p for p in tuning.mean_over_samples(pairs, {"c": "c", "c~1": "c", "d": "d"})}
     assert set(out) == {"c", "d"}
     assert out["c"]["ratio"] == pytest.approx(1.1) and out["c"]["value"] == pytest.approx(2.0)
     assert out["c"]["to_passive"] == pytest.approx(0.6) and out["c"]["to_skyhook"] == pytest.approx(1.1)

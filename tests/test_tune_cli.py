@@ -49,6 +49,37 @@ def test_tune_takes_a_scenario_file(tmp_path):
     assert {key.split("|")[0] for key in record["best"]["breakdown"]["ratios"]} == {"ramp-from-a-file"}
 
 
+def test_tune_samples_scores_each_random_road_by_the_mean_of_its_samples(tmp_path):
+    """--samples 2: the random road runs on its own seed and on seed + 1000, the deterministic case once; the
+    record's pairs are one per case, each the mean of its samples' ratios."""
+    from controllers.evaluation import variant
+
+    road = variant("iso8608-c-60", "c-road-short", duration_s=1.5)
+    path = tmp_path / "c-road-short.toml"
+    path.write_text(road["toml"])
+    out = tmp_path / "out"
+    done = _tune(out, "--controller", "lqr-ca", "--scenario", str(path), "--scenario", "two-bumps",
+                 "--samples", "2", "--budget", "2", "--popsize", "2", "--workers", "2")
+    assert done.returncode == 0, done.stderr
+    assert "3 training scenario(s)" in done.stderr
+    record = json.loads((out / RECORD_NAME).read_text())
+    assert record["case_of"] == {"c-road-short": "c-road-short", "c-road-short~1": "c-road-short",
+                                 "two-bumps": "two-bumps"}
+    best = json.loads((out / STATE_NAME).read_text())["record"]["candidates"]
+    cand = next(c for c in best if c["x"] == record["best"]["x"])
+    ref = json.loads(next(out.glob("reference-*.json")).read_text())
+    ref = ref.get("reference", ref)
+    roll = "roll_acc_we_rad_s2"
+
+    def ratio(sample):
+        base = min(ref[b][sample]["iso2631"][roll] for b in ("skyhook", "groundhook", "add", "sh-add"))
+        return cand["iso"][sample][roll] / base
+
+    assert record["best"]["breakdown"]["ratios"][f"c-road-short|{roll}"] == pytest.approx(
+        0.5 * (ratio("c-road-short") + ratio("c-road-short~1")), rel=1e-12)
+    assert {k.split("|")[0] for k in record["best"]["breakdown"]["ratios"]} == {"c-road-short", "two-bumps"}
+
+
 def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weights_and_resumes(tmp_path):
     """One short tuning (2 candidates, then resumed to 4): one test, so that the cluster runs once."""
     tuned = _first_tuning(tmp_path / "lqr")
@@ -167,6 +198,7 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--loss-weight", "nan"], "--loss-weight: nan is outside"),
     (["--controller", "lqr-ca", "--pitch-cap", "0.1"], "--pitch-cap: 0.1 is outside 0.5..3"),
     (["--controller", "lqr-ca", "--pitch-cap", "inf"], "--pitch-cap: inf is outside"),
+    (["--controller", "lqr-ca", "--samples", "0"], "--samples: 0 is outside 1..32"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):
     out = tmp_path / "out"

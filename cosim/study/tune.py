@@ -46,6 +46,7 @@ MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
 MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
+MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
 METHODS = ("cma", "compass")
 
@@ -137,6 +138,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="W_e pitch ratio to the best baseline above which the objective's pitch hinge acts "
                         "(default 1.2, the T3 target); the worst pitch of the --start design keeps a search from "
                         "raising it")
+    p.add_argument("--samples", type=int, default=1, metavar="K",
+                   help="road samples per random-road training scenario (its seed, then seed + 1000 i; default 1): "
+                        "the objective scores each case by the mean of its samples' ratios, so the search does not "
+                        "fit one 10 s sample (benchmarks/results/ratio-seed-spread.md)")
     p.add_argument("--start", default=None, metavar="RECORD",
                    help="warm start: begin at the best point of a tuning record of the same controller "
                         "(OUT/tuning.json of an earlier run, or controllers/tuned/<controller>.json); a parameter "
@@ -153,7 +158,8 @@ def run_tune(args: argparse.Namespace) -> int:
     tune_controller(args.controller, out=args.out, scenarios=args.scenario, budget=args.budget,
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
-                    method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap)
+                    method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
+                    samples=args.samples)
     return 0
 
 
@@ -219,7 +225,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
-                    pitch_cap: float | None = None, log: Callable[[str], None] | None = None) -> dict:
+                    pitch_cap: float | None = None, samples: int = 1,
+                    log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -256,6 +263,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     pitch_cap
         The W_e pitch ratio above which the objective's pitch hinge acts (default
         :data:`controllers.tuning.TARGET_PITCH`, 1.2); part of the problem's fingerprint when set.
+    samples
+        Road samples per random-road training scenario (:func:`controllers.evaluation.road_samples`: its own
+        seed, then seed + 1000 i); the objective scores each case by its samples' mean ratios.  Default 1.
     log
         Receives one line per generation (default: stderr).
 
@@ -272,7 +282,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     import os
 
     from controllers import comfort, compass, tuning
-    from controllers.evaluation import design_candidate, evaluate_with, reference
+    from controllers.evaluation import design_candidate, evaluate_with, reference, road_samples
     from plant.params import load_params
 
     from .sweep.engine import local_client, remote_client
@@ -298,7 +308,12 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if pitch_cap is not None and not (math.isfinite(pitch_cap)
                                       and PITCH_CAP_RANGE[0] <= pitch_cap <= PITCH_CAP_RANGE[1]):
         raise ConfigurationError(f"--pitch-cap: {pitch_cap} is outside {PITCH_CAP_RANGE[0]:g}..{PITCH_CAP_RANGE[1]:g}")
+    if not 1 <= samples <= MAX_SAMPLES:
+        raise ConfigurationError(f"--samples: {samples} is outside 1..{MAX_SAMPLES}")
     entries = training_scenarios(scenarios)
+    case_of = None
+    if samples > 1:
+        entries, case_of = road_samples(entries, samples)
     names = [e if isinstance(e, str) else e["name"] for e in entries]
     out = Path(out)
     if out.exists() and not out.is_dir():
@@ -318,6 +333,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap, **options)
+    problem.case_of = case_of
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
