@@ -121,7 +121,7 @@ VALIDATION_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180-steer", "val-turn-180-steer-70", {"speed_kmh": 70.0, "duration_s": 24.0}),
 )
 #: hold-out road and manoeuvre variants (issue 11): seeds and speeds that neither the tuning nor any judging of a
-#: candidate has seen.  Added after three candidates had been judged on the validation set and the heavier car,
+#: candidate has seen.  Added after five candidates had been judged on the validation set and the heavier car,
 #: which are from then on selection data; each candidate lineage is tested on these once
 #: (benchmarks/results/holdout-protocol.md).  Fixed before any run on them.
 HOLDOUT_VARIANTS: tuple[tuple[str, str, dict], ...] = (
