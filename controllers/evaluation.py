@@ -78,6 +78,20 @@ def scenario_name(entry: str | dict) -> str:
     return entry["name"] if isinstance(entry, dict) else str(entry)
 
 
+def _rewritten(text: str, name: str, new_name: str, values: dict) -> str:
+    """Scenario TOML ``text`` (of scenario ``name``) renamed ``new_name``, each key of ``values`` that is not None
+    set to its value; a key the text does not have is an error naming it."""
+    import re
+
+    text = re.sub(r'^name = ".*"', f'name = "{new_name}"', text, count=1, flags=re.M)
+    for key, value in values.items():
+        if value is not None:
+            text, k = re.subn(rf"^{key} = [-+0-9.eE]+", f"{key} = {value}", text, count=1, flags=re.M)
+            if not k:
+                raise ValueError(f"{name}: no {key} to change")
+    return text
+
+
 def variant(name: str, new_name: str, *, speed_kmh: float | None = None, seed: int | None = None,
             duration_s: float | None = None, role: str = "validation") -> dict:
     """A generated scenario: a built-in with another speed, road seed or duration (``{"name", "toml"}``).
@@ -86,15 +100,9 @@ def variant(name: str, new_name: str, *, speed_kmh: float | None = None, seed: i
     """
     import re
 
-    text = builtin_scenario_text(name)
-    text = re.sub(r'^name = ".*"', f'name = "{new_name}"', text, count=1, flags=re.M)
     text = re.sub(r'^description = "(.*)"', lambda m: f'description = "{m.group(1)} [{role} variant of '
-                  f'{name}]"', text, count=1, flags=re.M)
-    for key, value in (("speed_kmh", speed_kmh), ("seed", seed), ("duration_s", duration_s)):
-        if value is not None:
-            text, k = re.subn(rf"^{key} = [-+0-9.eE]+", f"{key} = {value}", text, count=1, flags=re.M)
-            if not k:
-                raise ValueError(f"{name}: no {key} to change")
+                  f'{name}]"', builtin_scenario_text(name), count=1, flags=re.M)
+    text = _rewritten(text, name, new_name, {"speed_kmh": speed_kmh, "seed": seed, "duration_s": duration_s})
     sc = parse_scenario(text, source=new_name)  # fails here, naming the key, if the variant is malformed
     rnd = sc.road.random
     if rnd is not None:  # the random road must outlast the run (front axle travel + fade + the wheelbase)
@@ -167,13 +175,8 @@ SAMPLE_SEED_STEP = 1000
 def reseeded(entry: str | dict, seed: int, new_name: str) -> dict:
     """The same case on another sample of its random road: ``entry`` (a built-in name or a generated variant)
     with the road ``seed`` replaced, named ``new_name`` (``{"name", "toml"}``)."""
-    import re
-
     text = builtin_scenario_text(entry) if isinstance(entry, str) else entry["toml"]
-    text = re.sub(r'^name = ".*"', f'name = "{new_name}"', text, count=1, flags=re.M)
-    text, k = re.subn(r"^seed = [-+0-9]+", f"seed = {int(seed)}", text, count=1, flags=re.M)
-    if not k:
-        raise ValueError(f"{scenario_name(entry)}: no random road seed to change")
+    text = _rewritten(text, scenario_name(entry), new_name, {"seed": int(seed)})
     parse_scenario(text, source=new_name)
     return {"name": new_name, "toml": text}
 

@@ -77,7 +77,7 @@ def test_road_samples_reseed_only_the_random_roads_and_keep_the_case():
         assert len({(sc.speed_m_s, sc.duration_s, sc.road.random.road_class, sc.road.random.length_m)
                     for sc in group}) == 1
     assert ev.road_samples(cases, 1) == (cases, {n: n for n in ["ramp", "iso8608-c-60", hold]})
-    with pytest.raises(ValueError, match="no random road seed"):
+    with pytest.raises(ValueError, match="ramp: no seed to change"):
         ev.reseeded("ramp", 7, "ramp-7")
     with pytest.raises(ValueError, match=">= 1"):
         ev.road_samples(cases, 0)
