@@ -332,8 +332,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     design_model = design_model or comfort.DESIGN_MODELS[controller][0]
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
-    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap, **options)
-    problem.case_of = case_of
+    problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
+                              case_of=case_of, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
