@@ -81,7 +81,7 @@ def main() -> None:
                 name = s["name"]
                 if ref["passive"][name]["iso2631"][k] < EXCITED:
                     continue
-                ratios.append(runs[name]["iso2631"][k] / ev.best_baseline(ref, name, k)[1])
+                ratios.append(ratio(runs, ref, name, k))
             if len(ratios) < 2:
                 continue
             spans.append(max(ratios) - min(ratios))
