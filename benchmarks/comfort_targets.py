@@ -1,7 +1,7 @@
 """Issue 11 targets: the MIMO controllers against the best semi-active baseline on the ISO 2631 metrics.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
-        [--sets training,validation,heavy,holdout,holdout-heavy] [--thesis-allocation]
+        [--sets training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy] [--thesis-allocation]
         [--record OUT/tuning.json ...] [--samples K] [--processes 2]
         [--json build/comfort/targets.json]
 
@@ -22,7 +22,9 @@ Case sets: ``training`` = the ten built-ins (what the tuning saw); ``validation`
 15 % heavier (sprung mass, Ixx, Iyy), which the designs do not know (the baselines run on the same car);
 ``holdout`` = further seeds and speeds (controllers.evaluation.HOLDOUT_VARIANTS), nominal car, and
 ``holdout-heavy`` the same on the heavier car: added once the validation set and the heavier car had been used to
-judge several candidates (benchmarks/results/holdout-protocol.md).  ``--samples K`` judges each random-road
+judge several candidates (benchmarks/results/holdout-protocol.md); ``holdout2`` and ``holdout2-heavy``, a
+second such set (controllers.evaluation.HOLDOUT2_VARIANTS), once the first had judged two candidate lineages
+(benchmarks/results/lqr-pitch-hold.md).  ``--samples K`` judges each random-road
 case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
@@ -61,6 +63,10 @@ def case_sets(names):
             out[n] = (ev.holdout_scenarios(), {})
         elif n == "holdout-heavy":
             out[n] = (ev.holdout_scenarios(), ev.heavy_car())
+        elif n == "holdout2":
+            out[n] = (ev.holdout2_scenarios(), {})
+        elif n == "holdout2-heavy":
+            out[n] = (ev.holdout2_scenarios(), ev.heavy_car())
         else:
             raise SystemExit(f"unknown case set {n!r}")
     return out
@@ -219,7 +225,7 @@ def _record_label(path: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="lqr-ca,hinf-ca,lpv-hinf")
-    ap.add_argument("--sets", default="training,validation,heavy,holdout,holdout-heavy")
+    ap.add_argument("--sets", default="training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy")
     ap.add_argument("--thesis-allocation", action="store_true")
     ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
                     help="also evaluate the chosen weights of this tuning record (repeatable)")

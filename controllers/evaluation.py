@@ -147,6 +147,25 @@ HOLDOUT_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold-turn-180-80", {"speed_kmh": 80.0, "duration_s": 22.0}),
     ("turn-180-steer", "hold-turn-180-steer-80", {"speed_kmh": 80.0, "duration_s": 22.0}),
 )
+#: the second hold-out set (issue 11): added when the first had judged two candidate lineages (the loss-weight
+#: point and the three-sample search) and a third objective had been chosen after seeing its figures, which makes
+#: the first set selection data too.  New seeds (41-49) and (case, speed) pairs no other set has; each lineage
+#: from then on is tested on these once (benchmarks/results/lqr-pitch-hold.md).  Fixed before any run on them.
+HOLDOUT2_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold2-iso8608-a-110-s41", {"speed_kmh": 110.0, "seed": 41}),
+    ("iso8608-a-100", "hold2-iso8608-a-90-s42", {"speed_kmh": 90.0, "seed": 42}),
+    ("iso8608-b-80", "hold2-iso8608-b-90-s43", {"speed_kmh": 90.0, "seed": 43}),
+    ("iso8608-b-80", "hold2-iso8608-b-70-s44", {"speed_kmh": 70.0, "seed": 44}),
+    ("iso8608-c-60", "hold2-iso8608-c-70-s45", {"speed_kmh": 70.0, "seed": 45}),
+    ("iso8608-c-60", "hold2-iso8608-c-30-s46", {"speed_kmh": 30.0, "seed": 46}),
+    ("iso8608-d-40", "hold2-iso8608-d-45-s47", {"speed_kmh": 45.0, "seed": 47}),
+    ("iso8608-d-40", "hold2-iso8608-d-35-s48", {"speed_kmh": 35.0, "seed": 48}),
+    ("iso8608-e-20", "hold2-iso8608-e-15-s49", {"speed_kmh": 15.0, "seed": 49}),
+    ("ramp", "hold2-ramp-45", {"speed_kmh": 45.0}),
+    ("two-bumps", "hold2-two-bumps-35", {"speed_kmh": 35.0}),
+    ("turn-180", "hold2-turn-180-60", {"speed_kmh": 60.0, "duration_s": 28.0}),
+    ("turn-180-steer", "hold2-turn-180-steer-60", {"speed_kmh": 60.0, "duration_s": 28.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -159,6 +178,11 @@ def validation_scenarios() -> list[dict]:
 def holdout_scenarios() -> list[dict]:
     """The generated hold-out scenarios (nominal car; :data:`HOLDOUT_VARIANTS`)."""
     return [variant(base, name, role="hold-out", **kw) for base, name, kw in HOLDOUT_VARIANTS]
+
+
+def holdout2_scenarios() -> list[dict]:
+    """The generated second hold-out scenarios (nominal car; :data:`HOLDOUT2_VARIANTS`)."""
+    return [variant(base, name, role="second hold-out", **kw) for base, name, kw in HOLDOUT2_VARIANTS]
 
 
 def heavy_car() -> dict:

@@ -40,24 +40,35 @@ def test_validation_scenarios_differ_from_training_and_outlast_their_run():
     assert heavy == pytest.approx({"mass": 1.15 * p.mass, "ixx": 1.15 * p.ixx, "iyy": 1.15 * p.iyy})
 
 
-def test_holdout_scenarios_are_new_cases_and_outlast_their_run():
-    """The hold-out set shares no road seed and no (base, speed) case with training or validation."""
-    def case(entry):
-        sc = ev.scenario_of(entry)
-        return sc, (sc.road.random.seed if sc.road.random else None)
+def _seen(entries, variants) -> tuple[set, set]:
+    """Road seeds and (base, speed) cases of the case sets ``entries`` / ``variants`` (their tables)."""
+    seeds = {sc.road.random.seed for e in entries if (sc := ev.scenario_of(e)).road.random is not None}
+    cases = {(base, kw.get("speed_kmh")) for table in variants for base, _, kw in table}
+    return seeds, cases
 
-    seen_seeds = {seed for e in list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios() if (seed := case(e)[1])}
-    seen_cases = {(base, kw.get("speed_kmh")) for base, _, kw in ev.VALIDATION_VARIANTS}
+
+@pytest.mark.parametrize("table, build, prefix, role", [
+    ("HOLDOUT_VARIANTS", "holdout_scenarios", "hold-", "[hold-out variant of"),
+    ("HOLDOUT2_VARIANTS", "holdout2_scenarios", "hold2-", "[second hold-out variant of"),
+])
+def test_holdout_scenarios_are_new_cases_and_outlast_their_run(table, build, prefix, role):
+    """Each hold-out set shares no road seed and no (base, speed) case with training, validation or the sets
+    before it."""
+    earlier = [] if table == "HOLDOUT_VARIANTS" else [(ev.HOLDOUT_VARIANTS, ev.holdout_scenarios())]
+    seen_seeds, seen_cases = _seen(list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios()
+                                   + [e for _, entries in earlier for e in entries],
+                                   [ev.VALIDATION_VARIANTS] + [t for t, _ in earlier])
     seen_cases |= {(name, ev.scenario_of(name).speed_m_s * 3.6) for name in ev.TRAINING_SCENARIOS}
-    hold = ev.holdout_scenarios()
-    assert len({h["name"] for h in hold}) == len(hold) == len(ev.HOLDOUT_VARIANTS)
-    for (base, name, kw), h in zip(ev.HOLDOUT_VARIANTS, hold):
-        sc, seed = case(h)
-        assert sc.name == name and name.startswith("hold-") and "[hold-out variant of" in h["toml"]
+    variants = getattr(ev, table)
+    hold = getattr(ev, build)()
+    assert len({h["name"] for h in hold}) == len(hold) == len(variants)
+    for (base, name, kw), h in zip(variants, hold):
+        sc = ev.scenario_of(h)
+        assert sc.name == name and name.startswith(prefix) and role in h["toml"]
         assert sc.speed_m_s * 3.6 == pytest.approx(kw["speed_kmh"])
         assert not any(b == base and v == pytest.approx(kw["speed_kmh"]) for b, v in seen_cases if v)
         if sc.road.random is not None:
-            assert seed not in seen_seeds
+            assert sc.road.random.seed not in seen_seeds
             assert sc.road.random.length_m >= sc.speed_m_s * sc.duration_s + sc.road.random.fade_m
 
 
