@@ -147,13 +147,15 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
             loss_weight: float | None = None, pitch_cap: float | None = None,
-            case_of: dict[str, str] | None = None, **options):
+            case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
     ``loss_weight`` is the objective's score per vertical/roll pair above the best baseline (default
     :data:`controllers.tuning.LOSS_WEIGHT`) and ``pitch_cap`` the W_e pitch ratio above which its pitch hinge acts
     (default :data:`controllers.tuning.TARGET_PITCH`); ``case_of`` maps road samples to their case when the
-    scenarios hold several per case (:func:`controllers.evaluation.road_samples`); ``options`` go to the
+    scenarios hold several per case (:func:`controllers.evaluation.road_samples`); ``pitch_hold`` prices each
+    pitch ratio's rise above its ceiling (the ceilings, the start point's pitch ratios, are set once that point
+    has run: :func:`controllers.tuning.pitch_ratios`); ``options`` go to the
     controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
     """
     from .tuning import LOSS_WEIGHT, TARGET_PITCH, TuningProblem
@@ -161,7 +163,8 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
     base, params = PROBLEMS[controller](**options)
     return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}),
                          LOSS_WEIGHT if loss_weight is None else float(loss_weight),
-                         TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of)
+                         TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of,
+                         pitch_hold=float(pitch_hold))
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts"]

@@ -85,6 +85,9 @@ def artifact_record(record: dict) -> dict:
         out["loss_weight"] = record["loss_weight"]
     if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
         out["pitch_cap"] = record["pitch_cap"]
+    for key in ("pitch_hold", "pitch_ceilings"):  # only in the records of searches that held the pitch
+        if key in record:
+            out[key] = record[key]
     if "design_model" in record:  # records written before the field do not name their design model
         out["design_model"] = record["design_model"]
     out["objective_history"] = [{"generation": h["generation"], "best": h["best_score"],
@@ -187,15 +190,17 @@ def mean_over_samples(pairs: Sequence[dict], case_of: dict[str, str]) -> list[di
 
 def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
               loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH,
-              case_of: dict[str, str] | None = None) -> tuple[float, dict]:
+              case_of: dict[str, str] | None = None, pitch_hold: float = 0.0,
+              pitch_ceilings: dict[str, float] | None = None) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
     mean r over all pairs (vertical, roll, pitch) + 2 mean(max(0, r - 1)) over the vertical and roll pairs
     + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch)
     + 5 sum max(0, value/passive - 1) (vertical, roll: never worse than passive) + ``loss_weight`` per
-    vertical/roll pair above 1 + 5 sum max(0, roll RMS / passive - 1) (the thesis's roll objective).  Hard part:
-    see the module docstring.
+    vertical/roll pair above 1 + 5 sum max(0, roll RMS / passive - 1) (the thesis's roll objective)
+    [+ ``pitch_hold`` sum max(0, r - ceiling) over the pitch pairs with a ceiling].  Hard part: see the module
+    docstring.
 
     Parameters
     ----------
@@ -217,6 +222,12 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         Sample name -> case name when the scenarios are several road samples of each case
         (:func:`controllers.evaluation.road_samples`): each case's pairs are scored as their mean over its
         samples (:func:`mean_over_samples`); the hard penalties count every sample.
+    pitch_hold
+        Score per unit of W_e pitch ratio above its ceiling, summed over the pitch pairs (default 0: off).  It
+        holds every case's pitch where the ceiling puts it, not only the worst one as ``pitch_cap`` does.
+    pitch_ceilings
+        ``"scenario|metric"`` -> ceiling ratio of the pitch pairs held (:func:`pitch_ratios` of the start point:
+        the search may not raise any case's pitch above the design it starts from without paying for it).
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -263,12 +274,22 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         "count_above_1": loss_weight * int(np.count_nonzero(r_vr > 1.0)),
         "roll_rms_above_passive": 5.0 * float(np.maximum(0.0, roll_rms - 1.0).sum()),
     }
+    if pitch_hold > 0.0 and pitch_ceilings:  # absent when off: the breakdowns of earlier searches stay as they were
+        terms["pitch_rise"] = pitch_hold * float(sum(
+            max(0.0, p["ratio"] - pitch_ceilings[key]) for p in pitch
+            if (key := f"{p['scenario']}|{p['metric']}") in pitch_ceilings))
     score = float(sum(terms.values()) + sum(hard.values()))
     breakdown = {"terms": terms, "hard": hard,
                  "wins": int(np.count_nonzero(r_vr <= 1.0)), "pairs": int(r_vr.size),
                  "worst_ratio": float(r_vr.max()), "worst_pitch_ratio": float(r_p.max()),
                  "ratios": {f"{p['scenario']}|{p['metric']}": p["ratio"] for p in pairs}}
     return score, breakdown
+
+
+def pitch_ratios(breakdown: dict) -> dict[str, float]:
+    """The W_e pitch ratios of a scored candidate's ``breakdown`` (``"scenario|metric"`` -> ratio): the ceilings
+    of a search that holds the pitch of its start point (:func:`objective`'s ``pitch_ceilings``)."""
+    return {k: float(v) for k, v in breakdown.get("ratios", {}).items() if k.endswith(f"|{PITCH}")}
 
 
 def rescore(score: float, breakdown: dict, loss_weight: float) -> float:
@@ -305,6 +326,10 @@ class TuningProblem:
     #: sample name -> case name when ``scenarios`` holds several road samples per case (the objective scores each
     #: case by its samples' mean; :func:`controllers.evaluation.road_samples`); None: one sample per case
     case_of: dict[str, str] | None = None
+    #: score per unit rise of a W_e pitch ratio above its ceiling (:func:`objective`); 0: off
+    pitch_hold: float = 0.0
+    #: ``"scenario|metric"`` -> the pitch ratio held (the start point's, :func:`pitch_ratios`)
+    pitch_ceilings: dict[str, float] | None = None
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -322,6 +347,8 @@ class TuningProblem:
             payload["pitch_cap"] = self.pitch_cap
         if self.case_of:
             payload["case_of"] = self.case_of
+        if self.pitch_hold > 0.0:  # the ceilings follow from the problem and its start point
+            payload["pitch_hold"] = self.pitch_hold
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
@@ -415,6 +442,8 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
             "car": problem.car, "loss_weight": problem.loss_weight, "pitch_cap": problem.pitch_cap,
             **({"case_of": dict(problem.case_of)} if problem.case_of else {}),
+            **({"pitch_hold": problem.pitch_hold, "pitch_ceilings": dict(problem.pitch_ceilings or {})}
+               if problem.pitch_hold > 0.0 else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
             "history": [], "candidates": [], "wall_time_s": 0.0}
 
@@ -429,7 +458,8 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     gen = record["generations"] + 1
     results = evaluate([problem.spec(x) for x in X])
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
-                        pitch_cap=problem.pitch_cap, case_of=problem.case_of) for r in results]
+                        pitch_cap=problem.pitch_cap, case_of=problem.case_of, pitch_hold=problem.pitch_hold,
+                        pitch_ceilings=problem.pitch_ceilings) for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),
@@ -541,6 +571,7 @@ def plot_convergence(record: dict, path: str | Path, title: str | None = None) -
     return path
 
 
-__all__ = ["TunedParameter", "TuningProblem", "apply", "pair_ratios", "objective", "rescore", "tune", "summary",
+__all__ = ["TunedParameter", "TuningProblem", "apply", "pair_ratios", "mean_over_samples", "objective",
+           "pitch_ratios", "rescore", "tune", "summary",
            "plot_convergence", "load_tuned", "record_digest", "artifact_record", "TUNED_DIR", "ISO_KEYS",
            "BASELINES"]

@@ -126,6 +126,44 @@ def test_the_search_records_and_scores_with_the_problem_s_pitch_cap():
             assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.13))
 
 
+def test_the_pitch_hold_prices_each_pitch_rise_above_its_ceiling_and_nothing_else():
+    """Road pitch 0.6 / SH-ADD's 0.5 = 1.2 against a ceiling of 1.15: 3 x 0.05; a pair below its ceiling, or
+    without one, adds nothing; off (0) the term is absent and the score is the plain objective's."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.5, 0.6], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    plain, b_plain = tuning.objective(result, REFERENCE, SCEN)
+    pitch_key = "road|" + tuning.PITCH
+    assert tuning.pitch_ratios(b_plain) == {pitch_key: pytest.approx(1.2)}
+    held, b_held = tuning.objective(result, REFERENCE, SCEN, pitch_hold=3.0, pitch_ceilings={pitch_key: 1.15})
+    assert b_held["terms"]["pitch_rise"] == pytest.approx(3.0 * 0.05)
+    assert held - plain == pytest.approx(3.0 * 0.05)
+    assert {k: v for k, v in b_held["terms"].items() if k != "pitch_rise"} == b_plain["terms"]
+    below, b_below = tuning.objective(result, REFERENCE, SCEN, pitch_hold=3.0, pitch_ceilings={pitch_key: 1.25})
+    assert b_below["terms"]["pitch_rise"] == 0.0 and below == pytest.approx(plain)
+    off = tuning.objective(result, REFERENCE, SCEN, pitch_hold=0.0, pitch_ceilings={pitch_key: 1.15})
+    assert off == (plain, b_plain)
+
+
+def test_the_pitch_hold_joins_the_fingerprint_and_the_record():
+    """The hold's weight is part of the problem (a state of another weight is not resumed); its ceilings, set
+    from the start point, are in the record and the artifact's tuning record, and every score uses them."""
+    prob = _problem()
+    held = _problem()
+    held.pitch_hold = 3.0
+    assert held.fingerprint() != prob.fingerprint()
+    held.pitch_ceilings = {"road|" + tuning.PITCH: 0.9}
+    record = tuning.tune(held, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
+    assert record["pitch_hold"] == 3.0 and record["pitch_ceilings"] == {"road|" + tuning.PITCH: 0.9}
+    art = tuning.artifact_record(record)
+    assert art["pitch_hold"] == 3.0 and art["pitch_ceilings"] == record["pitch_ceilings"]
+    scored = [c["breakdown"] for c in record["candidates"] if "terms" in c["breakdown"]]
+    assert scored
+    for b in scored:  # the fake road's pitch ratio is 0.5 / 0.5 = 1: 3 x (1 - 0.9) in every score
+        assert b["terms"]["pitch_rise"] == pytest.approx(3.0 * 0.1)
+    assert "pitch_hold" not in tuning.tune(prob, evaluate=fake_evaluate, budget=6, popsize=6, seed=3,
+                                           state_file=None, log=None)
+
+
 def test_the_search_scores_with_the_problem_s_loss_weight(tmp_path):
     prob = _problem()
     prob.loss_weight = 0.25

@@ -36,7 +36,8 @@ from cosim.master.errors import ConfigurationError
 from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
-           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE", "METHODS"]
+           "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE",
+           "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -46,6 +47,7 @@ MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
 MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
+MAX_PITCH_HOLD = 100.0  # --pitch-hold: score per unit of pitch ratio above its ceiling
 MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
 METHODS = ("cma", "compass")
@@ -138,6 +140,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="W_e pitch ratio to the best baseline above which the objective's pitch hinge acts "
                         "(default 1.2, the T3 target); the worst pitch of the --start design keeps a search from "
                         "raising it")
+    p.add_argument("--pitch-hold", type=float, default=None, metavar="W",
+                   help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
+                        "training case, summed over the cases (default 0: off); the start point runs once more "
+                        "before the search to give the ceilings")
     p.add_argument("--samples", type=int, default=1, metavar="K",
                    help="road samples per random-road training scenario (its seed, then seed + 1000 i; default 1): "
                         "the objective scores each case by the mean of its samples' ratios, so the search does not "
@@ -159,7 +165,7 @@ def run_tune(args: argparse.Namespace) -> int:
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
                     method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
-                    samples=args.samples)
+                    pitch_hold=args.pitch_hold, samples=args.samples)
     return 0
 
 
@@ -214,6 +220,28 @@ def recorded_design_model(record: str | Path, controller: str) -> str | None:
     return model if model in DESIGN_MODELS.get(controller, ()) else None
 
 
+def start_pitch_ceilings(problem, evaluate: Callable[[list[dict]], list[dict]]) -> dict[str, float]:
+    """The W_e pitch ratios of ``problem``'s start point on its training cases: the ceilings ``--pitch-hold``
+    prices a rise above (:func:`controllers.tuning.pitch_ratios`).  One evaluation of the start point.
+
+    Raises
+    ------
+    ConfigurationError
+        The start point fails a hard constraint that leaves it without ratios (a failed synthesis or run).
+    """
+    from controllers import tuning
+
+    x0 = [p.start for p in problem.parameters]
+    [result] = evaluate([problem.spec(x0)])
+    _, breakdown = tuning.objective(result, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
+                                    pitch_cap=problem.pitch_cap, case_of=problem.case_of)
+    ceilings = tuning.pitch_ratios(breakdown)
+    if not ceilings:
+        raise ConfigurationError(f"--pitch-hold: the start point has no pitch ratios to hold (hard failure: "
+                                 f"{', '.join(sorted(breakdown.get('hard', {}))) or 'none'})")
+    return ceilings
+
+
 def _progress(total: int, initial: int):
     from tqdm import tqdm
 
@@ -225,7 +253,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
-                    pitch_cap: float | None = None, samples: int = 1,
+                    pitch_cap: float | None = None, pitch_hold: float | None = None, samples: int = 1,
                     log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
@@ -263,6 +291,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     pitch_cap
         The W_e pitch ratio above which the objective's pitch hinge acts (default
         :data:`controllers.tuning.TARGET_PITCH`, 1.2); part of the problem's fingerprint when set.
+    pitch_hold
+        The objective's score per unit rise of a W_e pitch ratio above the start point's on the same case
+        (:func:`start_pitch_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
     samples
         Road samples per random-road training scenario (:func:`controllers.evaluation.road_samples`: its own
         seed, then seed + 1000 i); the objective scores each case by its samples' mean ratios.  Default 1.
@@ -308,6 +339,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if pitch_cap is not None and not (math.isfinite(pitch_cap)
                                       and PITCH_CAP_RANGE[0] <= pitch_cap <= PITCH_CAP_RANGE[1]):
         raise ConfigurationError(f"--pitch-cap: {pitch_cap} is outside {PITCH_CAP_RANGE[0]:g}..{PITCH_CAP_RANGE[1]:g}")
+    if pitch_hold is not None and not (math.isfinite(pitch_hold) and 0.0 <= pitch_hold <= MAX_PITCH_HOLD):
+        raise ConfigurationError(f"--pitch-hold: {pitch_hold} is outside 0..{MAX_PITCH_HOLD:g}")
     if not 1 <= samples <= MAX_SAMPLES:
         raise ConfigurationError(f"--samples: {samples} is outside 1..{MAX_SAMPLES}")
     entries = training_scenarios(scenarios)
@@ -333,7 +366,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
-                              case_of=case_of, **options)
+                              case_of=case_of, pitch_hold=pitch_hold or 0.0, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
@@ -368,6 +401,11 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         log(f"tune {controller}: {len(names)} training scenario(s), budget {budget}, {search}, "
             f"on {where} -> {out}")
         problem.reference = reference(entries, cache_dir=out, evaluate=evaluate)
+        if problem.pitch_hold > 0.0:  # a resumed search keeps the ceilings it began with
+            problem.pitch_ceilings = ((previous or {}).get("pitch_ceilings")
+                                      or start_pitch_ceilings(problem, evaluate))
+            log("pitch held at the start point's ratios: " + ", ".join(
+                f"{k.split('|')[0]} {v:.4f}" for k, v in problem.pitch_ceilings.items()))
         done = int(previous["evaluations"]) if previous else 0
         bar = stack.enter_context(_progress(max(budget, done), min(done, budget)))
 
