@@ -147,7 +147,8 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
             loss_weight: float | None = None, pitch_cap: float | None = None,
-            case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, **options):
+            case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, worst_cap: float | None = None,
+            **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
     ``loss_weight`` is the objective's score per vertical/roll pair above the best baseline (default
@@ -155,16 +156,18 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
     (default :data:`controllers.tuning.TARGET_PITCH`); ``case_of`` maps road samples to their case when the
     scenarios hold several per case (:func:`controllers.evaluation.road_samples`); ``pitch_hold`` prices each
     pitch ratio's rise above its ceiling (the ceilings, the start point's pitch ratios, are set once that point
-    has run: :func:`controllers.tuning.pitch_ratios`); ``options`` go to the
+    has run: :func:`controllers.tuning.pitch_ratios`); ``worst_cap`` is the W_k / W_e roll ratio above which the
+    worst-ratio hinge acts (default :data:`controllers.tuning.TARGET_WORST`); ``options`` go to the
     controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
     """
-    from .tuning import LOSS_WEIGHT, TARGET_PITCH, TuningProblem
+    from .tuning import LOSS_WEIGHT, TARGET_PITCH, TARGET_WORST, TuningProblem
 
     base, params = PROBLEMS[controller](**options)
     return TuningProblem(controller, base, params, list(scenarios), reference, dict(car or {}),
                          LOSS_WEIGHT if loss_weight is None else float(loss_weight),
                          TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of,
-                         pitch_hold=float(pitch_hold))
+                         pitch_hold=float(pitch_hold),
+                         worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap))
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts"]

@@ -85,7 +85,7 @@ def artifact_record(record: dict) -> dict:
         out["loss_weight"] = record["loss_weight"]
     if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
         out["pitch_cap"] = record["pitch_cap"]
-    for key in ("pitch_hold", "pitch_ceilings"):  # only in the records of searches that held the pitch
+    for key in ("worst_cap", "pitch_hold", "pitch_ceilings"):  # only in the records of searches that set them
         if key in record:
             out[key] = record[key]
     if "design_model" in record:  # records written before the field do not name their design model
@@ -191,12 +191,13 @@ def mean_over_samples(pairs: Sequence[dict], case_of: dict[str, str]) -> list[di
 def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
               loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH,
               case_of: dict[str, str] | None = None, pitch_hold: float = 0.0,
-              pitch_ceilings: dict[str, float] | None = None) -> tuple[float, dict]:
+              pitch_ceilings: dict[str, float] | None = None,
+              worst_cap: float = TARGET_WORST) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
     mean r over all pairs (vertical, roll, pitch) + 2 mean(max(0, r - 1)) over the vertical and roll pairs
-    + 5 max(0, max r - 1.15) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch)
+    + 5 max(0, max r - ``worst_cap``) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch)
     + 5 sum max(0, value/passive - 1) (vertical, roll: never worse than passive) + ``loss_weight`` per
     vertical/roll pair above 1 + 5 sum max(0, roll RMS / passive - 1) (the thesis's roll objective)
     [+ ``pitch_hold`` sum max(0, r - ceiling) over the pitch pairs with a ceiling].  Hard part: see the module
@@ -228,6 +229,9 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     pitch_ceilings
         ``"scenario|metric"`` -> ceiling ratio of the pitch pairs held (:func:`pitch_ratios` of the start point:
         the search may not raise any case's pitch above the design it starts from without paying for it).
+    worst_cap
+        The W_k vertical / W_e roll ratio above which the worst-ratio hinge acts.  The default is the T1 bound,
+        1.15; a search that must not raise the worst ratio of the design it starts from sets that design's.
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -268,7 +272,7 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     terms = {
         "mean_ratio": float(r_all.mean()),
         "above_1": 2.0 * float(np.maximum(0.0, r_vr - 1.0).mean()),
-        "worst": 5.0 * max(0.0, float(r_vr.max()) - TARGET_WORST),
+        "worst": 5.0 * max(0.0, float(r_vr.max()) - worst_cap),
         "pitch_worst": 5.0 * max(0.0, float(r_p.max()) - pitch_cap),
         "above_passive": 5.0 * float(np.maximum(0.0, to_passive - 1.0).sum()),
         "count_above_1": loss_weight * int(np.count_nonzero(r_vr > 1.0)),
@@ -330,6 +334,7 @@ class TuningProblem:
     pitch_hold: float = 0.0
     #: ``"scenario|metric"`` -> the pitch ratio held (the start point's, :func:`pitch_ratios`)
     pitch_ceilings: dict[str, float] | None = None
+    worst_cap: float = TARGET_WORST  # the W_k vertical / W_e roll ratio above which the worst-ratio hinge acts
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -347,6 +352,8 @@ class TuningProblem:
             payload["pitch_cap"] = self.pitch_cap
         if self.case_of:
             payload["case_of"] = self.case_of
+        if self.worst_cap != TARGET_WORST:
+            payload["worst_cap"] = self.worst_cap
         if self.pitch_hold > 0.0:  # the ceilings follow from the problem and its start point
             payload["pitch_hold"] = self.pitch_hold
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -442,6 +449,7 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             "parameters": [asdict(p) for p in problem.parameters], "scenarios": list(problem.scenarios),
             "car": problem.car, "loss_weight": problem.loss_weight, "pitch_cap": problem.pitch_cap,
             **({"case_of": dict(problem.case_of)} if problem.case_of else {}),
+            **({"worst_cap": problem.worst_cap} if problem.worst_cap != TARGET_WORST else {}),
             **({"pitch_hold": problem.pitch_hold, "pitch_ceilings": dict(problem.pitch_ceilings or {})}
                if problem.pitch_hold > 0.0 else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
@@ -459,7 +467,7 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     results = evaluate([problem.spec(x) for x in X])
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                         pitch_cap=problem.pitch_cap, case_of=problem.case_of, pitch_hold=problem.pitch_hold,
-                        pitch_ceilings=problem.pitch_ceilings) for r in results]
+                        pitch_ceilings=problem.pitch_ceilings, worst_cap=problem.worst_cap) for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),

@@ -115,12 +115,13 @@ def test_tune_writes_the_record_the_figure_and_the_artifact_of_the_chosen_weight
 def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path):
     """--method compass: one poll (the start point and its neighbours) on the cluster, the record and the
     artifact of the best point written as for CMA-ES; --loss-weight prices each losing pair in every score and
-    --pitch-cap moves the pitch hinge; --pitch-hold holds each case's pitch at the start point's."""
+    --pitch-cap and --worst-cap move the pitch and worst-ratio hinges; --pitch-hold holds each case's pitch at
+    the start point's."""
     out = tmp_path / "compass"
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
                  "controllers/tuned/lqr-ca.json", "--design-model", "arb-lag-share", "--sigma0", "0.05", "--budget",
                  "1", "--workers", "2", "--loss-weight", "0.25", "--pitch-cap", "1.1",
-                 "--pitch-hold", "3")
+                 "--pitch-hold", "3", "--worst-cap", "1.12")
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
@@ -147,11 +148,13 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     for b in scored:  # two-bumps: W_k vertical and W_e roll are the counted pairs
         assert b["terms"]["count_above_1"] == pytest.approx(0.25 * (b["pairs"] - b["wins"]))
         assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.1))
+        assert b["terms"]["worst"] == pytest.approx(5 * max(0.0, b["worst_ratio"] - 1.12))
     assert record["pitch_cap"] == 1.1 and art.info["tuning"]["pitch_cap"] == 1.1
     # the ceilings are the start point's own pitch ratios (it ran once before the search, and again as its
     # first candidate), and each score pays 3 per unit of pitch ratio above them
     assert "pitch held at the start point's ratios: two-bumps" in done.stderr
     assert record["pitch_hold"] == 3.0 and art.info["tuning"]["pitch_hold"] == 3.0
+    assert record["worst_cap"] == 1.12 and art.info["tuning"]["worst_cap"] == 1.12
     ceilings = record["pitch_ceilings"]
     assert ceilings == pytest.approx(tuning.pitch_ratios(candidates[0]["breakdown"]), rel=1e-12)
     assert list(ceilings) == ["two-bumps|" + tuning.PITCH]
@@ -211,6 +214,7 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--pitch-cap", "inf"], "--pitch-cap: inf is outside"),
     (["--controller", "lqr-ca", "--samples", "0"], "--samples: 0 is outside 1..32"),
     (["--controller", "lqr-ca", "--pitch-hold", "-1"], "--pitch-hold: -1.0 is outside 0..100"),
+    (["--controller", "lqr-ca", "--worst-cap", "4"], "--worst-cap: 4.0 is outside 0.5..3"),
     (["--controller", "lqr-ca", "--pitch-hold", "nan"], "--pitch-hold: nan is outside"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):

@@ -90,7 +90,8 @@ def test_the_loss_weight_prices_each_vertical_or_roll_pair_above_the_best_baseli
 
 
 @pytest.mark.parametrize("name, default, value", [("loss_weight", tuning.LOSS_WEIGHT, 0.25),
-                                                   ("pitch_cap", tuning.TARGET_PITCH, 1.13)])
+                                                   ("pitch_cap", tuning.TARGET_PITCH, 1.13),
+                                                   ("worst_cap", tuning.TARGET_WORST, 1.14)])
 def test_an_objective_option_joins_the_fingerprint_only_when_it_is_not_the_default(name, default, value):
     prob = _problem()
     assert getattr(prob, name) == default
@@ -113,6 +114,28 @@ def test_the_pitch_cap_moves_the_pitch_hinge_and_nothing_else():
     assert capped - at_target == pytest.approx(5 * 0.1)
     others = {k: v for k, v in b_capped["terms"].items() if k != "pitch_worst"}
     assert others == {k: v for k, v in b_target["terms"].items() if k != "pitch_worst"}
+
+
+def test_the_worst_cap_moves_the_worst_ratio_hinge_and_nothing_else():
+    """Road roll 0.6 / Skyhook's 0.5 = 1.2: 5 x (1.2 - 1.15) at the T1 bound, 5 x (1.2 - 1.1) at a cap of 1.1."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    at_bound, b_bound = tuning.objective(result, REFERENCE, SCEN)
+    capped, b_capped = tuning.objective(result, REFERENCE, SCEN, worst_cap=1.1)
+    assert b_bound["worst_ratio"] == pytest.approx(1.2)
+    assert b_bound["terms"]["worst"] == pytest.approx(5 * 0.05)
+    assert b_capped["terms"]["worst"] == pytest.approx(5 * 0.1)
+    assert capped - at_bound == pytest.approx(5 * 0.05)
+    assert {k: v for k, v in b_capped["terms"].items() if k != "worst"} == \
+        {k: v for k, v in b_bound["terms"].items() if k != "worst"}
+    prob = _problem()
+    prob.worst_cap = 1.1
+    record = tuning.tune(prob, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
+    assert record["worst_cap"] == 1.1 and tuning.artifact_record(record)["worst_cap"] == 1.1
+    for c in record["candidates"]:
+        b = c["breakdown"]
+        if "terms" in b:
+            assert b["terms"]["worst"] == pytest.approx(5 * max(0.0, b["worst_ratio"] - 1.1))
 
 
 def test_the_search_records_and_scores_with_the_problem_s_pitch_cap():

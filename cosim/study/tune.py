@@ -37,7 +37,7 @@ from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
            "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE",
-           "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
+           "WORST_CAP_RANGE", "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -47,6 +47,7 @@ MAX_BUDGET = 20_000
 MAX_POPSIZE = 500
 MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
+WORST_CAP_RANGE = (0.5, 3.0)  # --worst-cap: a W_k vertical / W_e roll ratio to the best baseline
 MAX_PITCH_HOLD = 100.0  # --pitch-hold: score per unit of pitch ratio above its ceiling
 MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
@@ -140,6 +141,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="W_e pitch ratio to the best baseline above which the objective's pitch hinge acts "
                         "(default 1.2, the T3 target); the worst pitch of the --start design keeps a search from "
                         "raising it")
+    p.add_argument("--worst-cap", type=float, default=None, metavar="R",
+                   help="W_k vertical / W_e roll ratio to the best baseline above which the objective's worst-ratio "
+                        "hinge acts (default 1.15, the T1 bound); the worst ratio of the --start design keeps a "
+                        "search from raising it")
     p.add_argument("--pitch-hold", type=float, default=None, metavar="W",
                    help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
                         "training case, summed over the cases (default 0: off); the start point runs once more "
@@ -165,7 +170,7 @@ def run_tune(args: argparse.Namespace) -> int:
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
                     method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
-                    pitch_hold=args.pitch_hold, samples=args.samples)
+                    pitch_hold=args.pitch_hold, worst_cap=args.worst_cap, samples=args.samples)
     return 0
 
 
@@ -234,7 +239,8 @@ def start_pitch_ceilings(problem, evaluate: Callable[[list[dict]], list[dict]]) 
     x0 = [p.start for p in problem.parameters]
     [result] = evaluate([problem.spec(x0)])
     _, breakdown = tuning.objective(result, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
-                                    pitch_cap=problem.pitch_cap, case_of=problem.case_of)
+                                    pitch_cap=problem.pitch_cap, case_of=problem.case_of,
+                                    worst_cap=problem.worst_cap)
     ceilings = tuning.pitch_ratios(breakdown)
     if not ceilings:
         raise ConfigurationError(f"--pitch-hold: the start point has no pitch ratios to hold (hard failure: "
@@ -253,7 +259,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     budget: int = 140, popsize: int = 10, sigma0: float = 0.25, seed: int = 1,
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
-                    pitch_cap: float | None = None, pitch_hold: float | None = None, samples: int = 1,
+                    pitch_cap: float | None = None, pitch_hold: float | None = None,
+                    worst_cap: float | None = None, samples: int = 1,
                     log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
@@ -294,6 +301,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     pitch_hold
         The objective's score per unit rise of a W_e pitch ratio above the start point's on the same case
         (:func:`start_pitch_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
+    worst_cap
+        The W_k vertical / W_e roll ratio above which the worst-ratio hinge acts (default
+        :data:`controllers.tuning.TARGET_WORST`, 1.15); part of the problem's fingerprint when set.
     samples
         Road samples per random-road training scenario (:func:`controllers.evaluation.road_samples`: its own
         seed, then seed + 1000 i); the objective scores each case by its samples' mean ratios.  Default 1.
@@ -339,6 +349,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     if pitch_cap is not None and not (math.isfinite(pitch_cap)
                                       and PITCH_CAP_RANGE[0] <= pitch_cap <= PITCH_CAP_RANGE[1]):
         raise ConfigurationError(f"--pitch-cap: {pitch_cap} is outside {PITCH_CAP_RANGE[0]:g}..{PITCH_CAP_RANGE[1]:g}")
+    if worst_cap is not None and not (math.isfinite(worst_cap)
+                                      and WORST_CAP_RANGE[0] <= worst_cap <= WORST_CAP_RANGE[1]):
+        raise ConfigurationError(f"--worst-cap: {worst_cap} is outside {WORST_CAP_RANGE[0]:g}..{WORST_CAP_RANGE[1]:g}")
     if pitch_hold is not None and not (math.isfinite(pitch_hold) and 0.0 <= pitch_hold <= MAX_PITCH_HOLD):
         raise ConfigurationError(f"--pitch-hold: {pitch_hold} is outside 0..{MAX_PITCH_HOLD:g}")
     if not 1 <= samples <= MAX_SAMPLES:
@@ -366,7 +379,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
-                              case_of=case_of, pitch_hold=pitch_hold or 0.0, **options)
+                              case_of=case_of, pitch_hold=pitch_hold or 0.0, worst_cap=worst_cap, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
