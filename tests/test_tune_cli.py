@@ -320,7 +320,10 @@ def test_a_warm_start_takes_the_design_model_its_record_names(tmp_path):
     from cosim.study.tune import recorded_design_model
 
     record = json.loads((ROOT / "controllers" / "tuned" / "lqr-ca.json").read_text())
-    assert recorded_design_model(ROOT / "controllers" / "tuned" / "lqr-ca.json", "lqr-ca") is None  # before it
+    assert recorded_design_model(ROOT / "controllers" / "tuned" / "lqr-ca.json", "lqr-ca") == "arb-lag-share"
+    before = tmp_path / "before.json"  # a record written before the field
+    before.write_text(json.dumps({k: v for k, v in record.items() if k != "design_model"}))
+    assert recorded_design_model(before, "lqr-ca") is None
     named = tmp_path / "named.json"
     named.write_text(json.dumps({**record, "design_model": "arb-lag-share"}))
     assert recorded_design_model(named, "lqr-ca") == "arb-lag-share"
