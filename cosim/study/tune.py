@@ -344,16 +344,12 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         raise ConfigurationError(f"--sigma0: {sigma0} is outside (0, 1] (a fraction of each parameter's range)")
     if workers is not None and workers < 1:
         raise ConfigurationError(f"--workers: {workers} is below 1")
-    if loss_weight is not None and not (math.isfinite(loss_weight) and 0.0 <= loss_weight <= MAX_LOSS_WEIGHT):
-        raise ConfigurationError(f"--loss-weight: {loss_weight} is outside 0..{MAX_LOSS_WEIGHT:g}")
-    if pitch_cap is not None and not (math.isfinite(pitch_cap)
-                                      and PITCH_CAP_RANGE[0] <= pitch_cap <= PITCH_CAP_RANGE[1]):
-        raise ConfigurationError(f"--pitch-cap: {pitch_cap} is outside {PITCH_CAP_RANGE[0]:g}..{PITCH_CAP_RANGE[1]:g}")
-    if worst_cap is not None and not (math.isfinite(worst_cap)
-                                      and WORST_CAP_RANGE[0] <= worst_cap <= WORST_CAP_RANGE[1]):
-        raise ConfigurationError(f"--worst-cap: {worst_cap} is outside {WORST_CAP_RANGE[0]:g}..{WORST_CAP_RANGE[1]:g}")
-    if pitch_hold is not None and not (math.isfinite(pitch_hold) and 0.0 <= pitch_hold <= MAX_PITCH_HOLD):
-        raise ConfigurationError(f"--pitch-hold: {pitch_hold} is outside 0..{MAX_PITCH_HOLD:g}")
+    for option, value, (lo, hi) in (("--loss-weight", loss_weight, (0.0, MAX_LOSS_WEIGHT)),
+                                    ("--pitch-cap", pitch_cap, PITCH_CAP_RANGE),
+                                    ("--worst-cap", worst_cap, WORST_CAP_RANGE),
+                                    ("--pitch-hold", pitch_hold, (0.0, MAX_PITCH_HOLD))):
+        if value is not None and not (math.isfinite(value) and lo <= value <= hi):
+            raise ConfigurationError(f"{option}: {value} is outside {lo:g}..{hi:g}")
     if not 1 <= samples <= MAX_SAMPLES:
         raise ConfigurationError(f"--samples: {samples} is outside 1..{MAX_SAMPLES}")
     entries = training_scenarios(scenarios)
