@@ -1,7 +1,8 @@
 """Issue 11 targets: the MIMO controllers against the best semi-active baseline on the ISO 2631 metrics.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
-        [--sets training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy] [--thesis-allocation]
+        [--sets training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy,holdout3,holdout3-heavy]
+        [--thesis-allocation]
         [--record OUT/tuning.json ...] [--samples K] [--processes 2]
         [--json build/comfort/targets.json]
 
@@ -24,7 +25,9 @@ Case sets: ``training`` = the ten built-ins (what the tuning saw); ``validation`
 ``holdout-heavy`` the same on the heavier car: added once the validation set and the heavier car had been used to
 judge several candidates (benchmarks/results/holdout-protocol.md); ``holdout2`` and ``holdout2-heavy``, a
 second such set (controllers.evaluation.HOLDOUT2_VARIANTS), once the first had judged two candidate lineages
-(benchmarks/results/lqr-pitch-hold.md).  ``--samples K`` judges each random-road
+(benchmarks/results/lqr-pitch-hold.md); ``holdout3`` and ``holdout3-heavy``, a third
+(controllers.evaluation.HOLDOUT3_VARIANTS), once the second had judged one lineage twice
+(benchmarks/results/lqr-polish-continued.md).  ``--samples K`` judges each random-road
 case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
@@ -50,25 +53,28 @@ SHORT = {VERTICAL: "W_k vert", ROLL: "W_e roll", PITCH: "W_e pitch"}
 SYNTHESIS_LIMIT_S = {"lqr-ca": 1.0, "hinf-ca": 30.0, "lpv-hinf": 300.0}
 
 
+#: case set name -> (its scenarios, whether on the heavier car); the hold-out sets in the order they were added
+CASE_SETS = {
+    "training": (lambda: list(ev.TRAINING_SCENARIOS), False),
+    "validation": (ev.validation_scenarios, False),
+    "heavy": (lambda: list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios(), True),
+    "holdout": (ev.holdout_scenarios, False),
+    "holdout-heavy": (ev.holdout_scenarios, True),
+    "holdout2": (ev.holdout2_scenarios, False),
+    "holdout2-heavy": (ev.holdout2_scenarios, True),
+    "holdout3": (ev.holdout3_scenarios, False),
+    "holdout3-heavy": (ev.holdout3_scenarios, True),
+}
+
+
 def case_sets(names):
+    """``{name: (scenarios, car overrides)}`` for the case set ``names`` (:data:`CASE_SETS`)."""
     out = {}
     for n in names:
-        if n == "training":
-            out[n] = (list(ev.TRAINING_SCENARIOS), {})
-        elif n == "validation":
-            out[n] = (ev.validation_scenarios(), {})
-        elif n == "heavy":
-            out[n] = (list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios(), ev.heavy_car())
-        elif n == "holdout":
-            out[n] = (ev.holdout_scenarios(), {})
-        elif n == "holdout-heavy":
-            out[n] = (ev.holdout_scenarios(), ev.heavy_car())
-        elif n == "holdout2":
-            out[n] = (ev.holdout2_scenarios(), {})
-        elif n == "holdout2-heavy":
-            out[n] = (ev.holdout2_scenarios(), ev.heavy_car())
-        else:
+        if n not in CASE_SETS:
             raise SystemExit(f"unknown case set {n!r}")
+        scenarios, heavy = CASE_SETS[n]
+        out[n] = (scenarios(), ev.heavy_car() if heavy else {})
     return out
 
 
@@ -225,7 +231,7 @@ def _record_label(path: str) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--controllers", default="lqr-ca,hinf-ca,lpv-hinf")
-    ap.add_argument("--sets", default="training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy")
+    ap.add_argument("--sets", default=",".join(CASE_SETS))
     ap.add_argument("--thesis-allocation", action="store_true")
     ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
                     help="also evaluate the chosen weights of this tuning record (repeatable)")

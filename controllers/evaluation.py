@@ -166,6 +166,25 @@ HOLDOUT2_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold2-turn-180-60", {"speed_kmh": 60.0, "duration_s": 28.0}),
     ("turn-180-steer", "hold2-turn-180-steer-60", {"speed_kmh": 60.0, "duration_s": 28.0}),
 )
+#: the third hold-out set (issue 11): added when the second had judged one lineage twice (the pitch-held search
+#: and its polish with the worst ratio capped), so that the polish continued is judged on cases no run has seen.
+#: New seeds (51-59) and (case, speed) pairs no other set has; each lineage from then on is tested on these once
+#: (benchmarks/results/lqr-polish-continued.md).  Fixed before any run on them.
+HOLDOUT3_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold3-iso8608-a-70-s51", {"speed_kmh": 70.0, "seed": 51}),
+    ("iso8608-a-100", "hold3-iso8608-a-125-s52", {"speed_kmh": 125.0, "seed": 52}),
+    ("iso8608-b-80", "hold3-iso8608-b-110-s53", {"speed_kmh": 110.0, "seed": 53}),
+    ("iso8608-b-80", "hold3-iso8608-b-40-s54", {"speed_kmh": 40.0, "seed": 54}),
+    ("iso8608-c-60", "hold3-iso8608-c-90-s55", {"speed_kmh": 90.0, "seed": 55}),
+    ("iso8608-c-60", "hold3-iso8608-c-55-s56", {"speed_kmh": 55.0, "seed": 56}),
+    ("iso8608-d-40", "hold3-iso8608-d-55-s57", {"speed_kmh": 55.0, "seed": 57}),
+    ("iso8608-d-40", "hold3-iso8608-d-25-s58", {"speed_kmh": 25.0, "seed": 58}),
+    ("iso8608-e-20", "hold3-iso8608-e-18-s59", {"speed_kmh": 18.0, "seed": 59}),
+    ("ramp", "hold3-ramp-35", {"speed_kmh": 35.0}),
+    ("two-bumps", "hold3-two-bumps-45", {"speed_kmh": 45.0}),
+    ("turn-180", "hold3-turn-180-75", {"speed_kmh": 75.0, "duration_s": 24.0}),
+    ("turn-180-steer", "hold3-turn-180-steer-75", {"speed_kmh": 75.0, "duration_s": 24.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -183,6 +202,11 @@ def holdout_scenarios() -> list[dict]:
 def holdout2_scenarios() -> list[dict]:
     """The generated second hold-out scenarios (nominal car; :data:`HOLDOUT2_VARIANTS`)."""
     return [variant(base, name, role="second hold-out", **kw) for base, name, kw in HOLDOUT2_VARIANTS]
+
+
+def holdout3_scenarios() -> list[dict]:
+    """The generated third hold-out scenarios (nominal car; :data:`HOLDOUT3_VARIANTS`)."""
+    return [variant(base, name, role="third hold-out", **kw) for base, name, kw in HOLDOUT3_VARIANTS]
 
 
 def heavy_car() -> dict:

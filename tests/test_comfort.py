@@ -50,11 +50,14 @@ def _seen(entries, variants) -> tuple[set, set]:
 @pytest.mark.parametrize("table, build, prefix, role", [
     ("HOLDOUT_VARIANTS", "holdout_scenarios", "hold-", "[hold-out variant of"),
     ("HOLDOUT2_VARIANTS", "holdout2_scenarios", "hold2-", "[second hold-out variant of"),
+    ("HOLDOUT3_VARIANTS", "holdout3_scenarios", "hold3-", "[third hold-out variant of"),
 ])
 def test_holdout_scenarios_are_new_cases_and_outlast_their_run(table, build, prefix, role):
     """Each hold-out set shares no road seed and no (base, speed) case with training, validation or the sets
     before it."""
-    earlier = [] if table == "HOLDOUT_VARIANTS" else [(ev.HOLDOUT_VARIANTS, ev.holdout_scenarios())]
+    order = ["HOLDOUT_VARIANTS", "HOLDOUT2_VARIANTS", "HOLDOUT3_VARIANTS"]
+    builds = {"HOLDOUT_VARIANTS": ev.holdout_scenarios, "HOLDOUT2_VARIANTS": ev.holdout2_scenarios}
+    earlier = [(getattr(ev, t), builds[t]()) for t in order[:order.index(table)]]
     seen_seeds, seen_cases = _seen(list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios()
                                    + [e for _, entries in earlier for e in entries],
                                    [ev.VALIDATION_VARIANTS] + [t for t, _ in earlier])
