@@ -300,8 +300,10 @@ class LpvHinfController:
         limit of the commands costs the LPV loop less (ramp W_e roll 0.18 against 0.32 without it).
     ay_feedforward
         k: adds k U_y a_y to the ARB requests, U_y the LQR's steady-turn ARB force per m/s^2
-        (:func:`controllers.generalized_plant.ay_feedforward_gain`), outside the synthesis.  Default 0; tried and
-        not kept (``benchmarks/lpv_ay_feedforward.py``): the design already feeds a_y forward.
+        (:func:`controllers.generalized_plant.ay_feedforward_gain`), outside the synthesis, on top of the
+        design's own (``LpvWeights.ay_feedforward``, which the synthesis knows of).  Default 0; tried and not
+        kept (``benchmarks/lpv_ay_feedforward.py``): a design without its own feed-forward already feeds a_y
+        forward through its dynamics.
     """
 
     def __init__(self, artifact: DesignArtifact, params: VehicleParams, sample_time: float = 1e-3,
@@ -333,7 +335,8 @@ class LpvHinfController:
         # against the rate-limited actuator, so the controller's model does not wind up on the 20 kN/s
         self._anti_windup = anti_windup
         self._aw = ArbModelRecovery(anti_windup_model(params, sample_time), params, sample_time)
-        self._ay_ff = ay_feedforward * ay_feedforward_gain(params) if ay_feedforward else None
+        k_ff = float(info["weights"].get("ay_feedforward", 0.0)) + ay_feedforward  # designed-in + extra
+        self._ay_ff = k_ff * ay_feedforward_gain(params) if k_ff else None
         self._v = np.zeros(k + ny)
         self.reset()
 

@@ -37,6 +37,7 @@ from plant.linear_model import _deflection_maps, _force_to_accelerations, _matri
 from plant.params import VehicleParams
 
 from . import weights as W
+from .generalized_plant import ay_feedforward_gain
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,11 @@ class LpvWeights:
     # wheels (one more state); 0 = none
     heave_road_size: float = 0.0        # [m]
     heave_road_hz: float = 0.5          # corner [Hz]
+    # static a_y feed-forward designed in (issue 11, as HinfWeights.ay_feedforward for H-inf + CA): the ARB
+    # commands are the controller's output plus k U_y a_y, U_y the LQR's steady-turn ARB force per m/s^2
+    # (controllers.generalized_plant.ay_feedforward_gain); the plant carries the same term, so the synthesis
+    # designs the feedback around it, and the effort weight sees the feedback only; 0 = none
+    ay_feedforward: float = 0.0         # k [-]
 
     def as_dict(self) -> dict:
         """The numbers (and the two choices), for the artifact's ``info["weights"]``.
@@ -109,7 +115,7 @@ class LpvWeights:
 
 
 #: LpvWeights fields added after the shipped design lpv-hinf-28e4e7373c824b75 (omitted from as_dict at 0)
-_LATER_FIELDS = ("arb_rate_size", "heave_road_size")
+_LATER_FIELDS = ("arb_rate_size", "heave_road_size", "ay_feedforward")
 
 
 # expected sizes of the car states (normalisation of states and measurements)
@@ -246,6 +252,9 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
     B1p[:14, 0:4] = B_um[:, 0:4] * wt.road_z
     B1p[:14, 4] = B_m[:, 0] * wt.a_x
     B1p[:14, 5] = B_m[:, 1] * wt.a_y
+    # the designed-in feed-forward: u_F (units of F_max) gains k U_y a_y / F_max, a_y = wt.a_y * w_5
+    ff = wt.ay_feedforward * ay_feedforward_gain(p) / f_max * wt.a_y if wt.ay_feedforward else np.zeros(2)
+    B1p[18:20, 5] += ff / p.arb_tau
     if nh:  # x_h' = w_h (w - x_h), x_h in units of the heave road's size; the road at every wheel gains size x_h
         wh = 2 * np.pi * wt.heave_road_hz
         A0[ih, ih] = -wh
@@ -323,6 +332,7 @@ def lpv_generalized_plant(p: VehicleParams, wt: LpvWeights = LpvWeights(), *, ba
             row = len(perf) + 6 + j
             C10[row, 18 + j] = -g
             D12[row, 4 + j] = g
+            D110[row, 5] = g * ff[j]  # the feed-forward's share of the command moves the force too
     # measurements y = [x_car / size + noise, a_x, a_y] (normalised), noise (5.13)
     noise = np.array([W.NOISE_HEAVE, W.NOISE_HEAVE, W.NOISE_ANGLE, W.NOISE_ANGLE, W.NOISE_ANGLE,
                       W.NOISE_ANGLE] + [W.NOISE_WHEEL] * 8) * wt.noise_scale

@@ -231,3 +231,35 @@ def test_the_run_time_ay_feedforward_adds_k_u_y_a_y_to_the_arb_requests(artifact
         a, b = plain.step(meas), fed.step(meas)
     assert b[:4] == pytest.approx(a[:4], abs=1e-12)
     assert np.subtract(b[4:], a[4:]) == pytest.approx(0.5 * ay_feedforward_gain(params) * 2.0, rel=1e-9)
+
+
+def test_the_designed_in_ay_feedforward_holds_a_steady_turn_level_and_the_law_reads_it(artifact, params):
+    """``ay_feedforward = k`` puts k U_y a_y on the ARB commands in the plant: with k = 1 and no feedback a steady
+    a_y leaves the body level (U_y is the steady-turn ARB force), and the ARB rate output sees the feed-forward's
+    command step.  At k = 0 the design inputs are those of before; the run-time law takes k from the artifact's
+    weights, so a design with k gives the commands of the run-time option with the same k."""
+    from controllers.generalized_plant import ay_feedforward_gain
+    from controllers.lpv_model import LpvWeights, lpv_generalized_plant
+
+    i_ay = 5  # w = [road 4, a_x, a_y, ...]
+    plain = lpv_generalized_plant(params, LpvWeights(arb_rate_size=0.5))
+    fed = lpv_generalized_plant(params, LpvWeights(arb_rate_size=0.5, ay_feedforward=1.0))
+    for P, level in ((plain, False), (fed, True)):
+        for rho in ([0.0] * 4, [0.5, -0.5, 0.2, 0.0]):
+            A, B1, _, _ = P.at(rho)
+            roll = (-np.linalg.solve(A, B1[:, i_ay]) * P.T)[2]  # steady roll per unit a_y input [rad]
+            assert (abs(roll) < 1e-12) if level else (roll > 1e-3)
+    # the rate rows: z = F_max * (u_F + k U_y a_y / F_max - F) / tau / (rate_max * size), at x = 0, u = 0
+    a_y = 3.0  # the w normalisation of a_y [m/s^2]
+    rate = ay_feedforward_gain(params) * a_y / params.arb_tau / (params.arb_force_rate_max * 0.5)
+    np.testing.assert_allclose(fed.D110[-2:, i_ay], rate, rtol=1e-12)
+    np.testing.assert_array_equal(plain.D110[-2:, i_ay], 0.0)
+    assert "ay_feedforward" not in LpvWeights().as_dict()
+    designed = dataclasses.replace(artifact, info={**artifact.info,
+                                                   "weights": {**artifact.info["weights"], "ay_feedforward": 0.5}})
+    a = lpv.LpvHinfController(designed, params)
+    b = lpv.LpvHinfController(artifact, params, ay_feedforward=0.5)
+    meas = [0.0] * 20
+    meas[19] = 2.0
+    for _ in range(50):
+        assert a.step(meas) == b.step(meas)

@@ -166,3 +166,22 @@ def test_generated_lpv_law_gives_the_python_commands_beyond_the_scheduling_box(t
     scale = np.maximum(np.abs(expected).max(axis=0), 1.0)
     # the LPV law is conditioned at ~1e-12 (tests/test_native_fmu.py, LPV_TOLERANCE)
     assert float(np.max(np.abs(got - expected) / scale)) <= 1e-11
+
+
+@pytest.mark.skipif(CC is None, reason="no C compiler")
+def test_generated_lpv_law_adds_the_designed_in_a_y_feedforward_as_the_python_law_does(tmp_path):
+    """``LpvWeights.ay_feedforward`` (the designed-in k U_y a_y on the ARB requests): the C law reads k from the
+    artifact as the Python law does and gives its commands with a_y swept; the shipped design (no such weight)
+    is given k = 0.7 in memory, which is enough to test the run-time path (the synthesis is not needed)."""
+    import dataclasses
+
+    from controllers import lpv
+    from controllers.registry import synthesize
+
+    p = load_params()
+    shipped = synthesize("lpv-hinf", p, tmp_path / "cache")[0]
+    art = dataclasses.replace(shipped, info={**shipped.info,
+                                             "weights": {**shipped.info["weights"], "ay_feedforward": 0.7}})
+    expected, meas = _swept_a_y_commands("lpv-hinf", lpv.LpvHinfController, art, p, tmp_path)
+    plain = lpv.LpvHinfController(shipped, p)
+    assert not np.array_equal(expected[:, 4:], np.array([plain.step(m) for m in meas])[:, 4:])  # the term acts

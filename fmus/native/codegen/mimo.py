@@ -494,6 +494,8 @@ def lpv_law(artifact, params: VehicleParams) -> tuple[list[str], str]:
               + f"static const int SCHEDULED[{len(law._sched)}] = {{{', '.join(str(int(i)) for i in law._sched)}}};"
               " /* deflection velocities scheduling the controller (bit p of a vertex index) */\n"
               + c_scalar("RHO_MAX", law._rho_max, "half width of the rho box [m/s]")
+              + (c_array("AY_FF", law._ay_ff, "static a_y feed-forward on the ARB requests [N per m/s^2]")
+                 if law._ay_ff is not None else "")
               + arb_rate_limit(law._arb_limit)
               + (anti_windup_constants(law._aw) if law._anti_windup else ""))
     body = r"""void law_reset(LawState *s, const LawLimits *lim) {
@@ -562,7 +564,11 @@ void law_step(LawState *s, const LawLimits *lim, const double *y, double *u) {
     }
 """ if law._force_box else """    for (i = 0; i < 4; i++)
         u[i] = clip(lim->c_nominal + out[NK + i] * U_SCALE[i], lim->c_min, lim->c_max);
-""") + r"""    for (i = 4; i < 6; i++) u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
+""") + (r"""    for (i = 4; i < 6; i++)   /* the request plus the designed-in a_y feed-forward */
+        u[i] = clip(out[NK + i] * U_SCALE[i] + AY_FF[i - 4] * y[Y_A_Y], -lim->f_max, lim->f_max);
+""" if law._ay_ff is not None else r"""    for (i = 4; i < 6; i++)
+        u[i] = clip(out[NK + i] * U_SCALE[i], -lim->f_max, lim->f_max);
+""") + r"""
     fl[0] = u[4];   /* the force-limited request: the anti-windup recovers the rate limit only */
     fl[1] = u[5];
     limit_arb_rate(u + 4, s->arb_prev);
