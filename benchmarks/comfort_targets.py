@@ -32,7 +32,7 @@ case by the mean of its ratios over K road samples (benchmarks/results/ratio-see
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
 adds the chosen weights of a tuning record (``cosim tune``'s ``OUT/tuning.json``) as one more column, so a tuning
-result is judged on the validation cases before it is shipped.
+result is judged on the validation cases before it is shipped; ``--artifact`` adds a saved design as it is.
 """
 from __future__ import annotations
 
@@ -47,6 +47,7 @@ sys.path.insert(0, str(ROOT))
 
 from controllers import evaluation as ev  # noqa: E402
 from controllers import tuning  # noqa: E402
+from controllers.artifact import load_artifact  # noqa: E402
 from controllers.tuning import EXCITED, PITCH, ROLL, VERTICAL  # noqa: E402
 
 SHORT = {VERTICAL: "W_k vert", ROLL: "W_e roll", PITCH: "W_e pitch"}
@@ -235,6 +236,9 @@ def main() -> None:
     ap.add_argument("--thesis-allocation", action="store_true")
     ap.add_argument("--record", action="append", default=[], metavar="TUNING_JSON",
                     help="also evaluate the chosen weights of this tuning record (repeatable)")
+    ap.add_argument("--artifact", action="append", default=[], metavar="DESIGN_NPZ",
+                    help="also evaluate this saved design artifact, as it is (repeatable; e.g. an LPV variant of "
+                         "benchmarks/lpv_comfort.py, whose synthesis need not give the same controller twice)")
     ap.add_argument("--samples", type=int, default=1, metavar="K",
                     help="judge each random-road case on K road samples (its seed, then seed + 1000 i) by the "
                          "mean of the per-sample ratios (default 1: the case's own sample)")
@@ -242,16 +246,23 @@ def main() -> None:
     ap.add_argument("--json", default=str(ROOT / "build" / "comfort" / "targets.json"))
     args = ap.parse_args()
     controllers = args.controllers.split(",")
-    variants = [(c, c, None) for c in controllers]
+    variants = [(c, c, None, None) for c in controllers]
     if args.thesis_allocation:
-        variants += [(f"{c} (thesis CA)", c, {"allocation": "thesis"}) for c in controllers if c != "lpv-hinf"]
+        variants += [(f"{c} (thesis CA)", c, {"allocation": "thesis"}, None) for c in controllers if c != "lpv-hinf"]
     for path in args.record:
         try:
             rec = json.loads(Path(path).read_text())
             variants.append((f"{rec['controller']} ({_record_label(path)})", rec["controller"],
-                             rec["best"]["weights"]))
+                             rec["best"]["weights"], None))
         except (OSError, ValueError, KeyError, TypeError) as exc:
             raise SystemExit(f"--record {path}: not a readable tuning record ({type(exc).__name__}: {exc})") from None
+    for path in args.artifact:
+        try:
+            art = load_artifact(path)
+        except (OSError, ValueError, KeyError) as exc:
+            raise SystemExit(f"--artifact {path}: not a readable design artifact ({type(exc).__name__}: {exc})") \
+                from None
+        variants.append((f"{art.controller} ({Path(path).stem})", art.controller, {}, str(path)))
     out = {"sets": {}}
     t_start = time.perf_counter()
     if args.samples < 1:
@@ -259,11 +270,11 @@ def main() -> None:
     for set_name, (scenarios, car) in case_sets(args.sets.split(",")).items():
         samples, case_of = ev.road_samples(scenarios, args.samples)
         ref = ev.reference(samples, car, processes=args.processes)
-        specs = [{"controller": c, "weights": w, "scenarios": samples, "params": car, "grid": set_name == "training"}
-                 for _, c, w in variants]
+        specs = [{"controller": c, "weights": w, "artifact": a, "scenarios": samples, "params": car,
+                  "grid": set_name == "training"} for _, c, w, a in variants]
         results = ev.evaluate_batch(specs, args.processes)
         checks = {}
-        for (lab, _, _), r in zip(variants, results):
+        for (lab, *_), r in zip(variants, results):
             checks[lab] = check(r["runs"], ref, samples, case_of if args.samples > 1 else None)
             checks[lab]["design"] = r["design"]
         title = f"{set_name} ({len(scenarios)} scenarios" + (", car mass/Ixx/Iyy x 1.15" if car else "")
@@ -271,7 +282,7 @@ def main() -> None:
             title += (f"; each random road the mean of {args.samples} samples, the passive and best-baseline "
                       "columns its first sample's")
         print_set(title + ")", checks, ref, scenarios, [v[0] for v in variants],
-                  runs={lab: r["runs"] for (lab, _, _), r in zip(variants, results)}, samples=samples)
+                  runs={lab: r["runs"] for (lab, *_), r in zip(variants, results)}, samples=samples)
         out["sets"][set_name] = checks
     syn = synthesis_times(controllers)
     tun = tuning_times(controllers)

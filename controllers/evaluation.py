@@ -327,7 +327,11 @@ def run_metrics(law, scenario: Scenario, car: VehicleParams, *, controller: str,
 
 
 def design_spec(spec: dict) -> tuple[Any, dict]:
-    """Design a spec's controller (nominal car) and check its robust-stability grid: (artifact, design record)."""
+    """Design a spec's controller (nominal car) and check its robust-stability grid: (artifact, design record).
+
+    The design is the spec's ``artifact`` (a saved ``.npz``) if it names one, else the shipped artifact for the
+    default weights, else a synthesis of the spec's ``weights``.
+    """
     controller = spec["controller"]
     record: dict[str, Any] = {}
     if controller not in DESIGNED_NAMES:
@@ -338,7 +342,12 @@ def design_spec(spec: dict) -> tuple[Any, dict]:
     from .registry import shipped_design
 
     shipped = shipped_design(controller, nominal) if spec.get("weights") is None else None
-    if shipped is not None:
+    if spec.get("artifact") is not None:  # a saved design (e.g. an LPV variant: no second synthesis to differ)
+        from .artifact import load_artifact
+
+        artifact = load_artifact(spec["artifact"])
+        syn = float(artifact.info.get("synthesis_wall_s", artifact.info.get("synthesis_time_s", math.nan)))
+    elif shipped is not None:
         artifact, syn = shipped, float(shipped.info.get("synthesis_time_s", math.nan))
         record["shipped"] = True
     else:

@@ -174,3 +174,18 @@ def test_the_default_design_of_a_spec_is_the_shipped_artifact(controller):
     if controller == "lqr-ca":  # weights given, even the default ones: designed here
         _, designed = ev.design_spec({"controller": controller, "weights": {}, "grid": False})
         assert "shipped" not in designed
+
+
+def test_a_spec_naming_a_saved_artifact_runs_that_design_as_it_is(tmp_path):
+    """comfort_targets.py --artifact: the spec's saved design is used, not a synthesis of its weights (an LPV
+    synthesis solved to "optimal_inaccurate" need not give the same controller twice)."""
+    from controllers.registry import shipped_design
+
+    shipped = shipped_design("lqr-ca", load_params())
+    path = tmp_path / "saved.npz"
+    shipped.save(path)
+    art, rec = ev.design_spec({"controller": "lqr-ca", "weights": {"q1": "not a weight set"}, "artifact": str(path),
+                               "grid": False})
+    assert art.info["inputs_hash"] == shipped.info["inputs_hash"] and "failed" not in rec
+    for name, m in shipped.matrices.items():
+        np.testing.assert_array_equal(art.matrices[name], m)
