@@ -5,7 +5,10 @@
 
 LQR + CA wins the manoeuvres' W_e roll with its a_y feed-forward (0.74 x the best baseline in turn-180), LPV-H-inf
 loses them at 2.5-3 x.  Each row adds k U_y a_y to the LPV law's ARB requests (``LpvHinfController(...,
-ay_feedforward=k)``; U_y the LQR's steady-turn ARB force per m/s^2), the synthesised controller unchanged.
+ay_feedforward=k)``; U_y the LQR's steady-turn ARB force per m/s^2), the synthesised controller unchanged.  The
+figures in benchmarks/results/lpv-variants-rate-limited.md are of the design shipped before, which had no
+feed-forward of its own; the shipped design has k = 0.5 designed in (``LpvWeights.ay_feedforward``,
+benchmarks/results/lpv-ay-feedforward.md), and a row's k adds to it.
 Printed: W_k vertical / W_e roll / W_e pitch over the best of the four baselines (- where passive is not excited).
 """
 from __future__ import annotations

@@ -37,6 +37,11 @@ ARB rate (issue 11): ``arb_rate_size`` weights dF_arb/dt against the actuator's 
 ARB lag states (no new state).  The shipped set has it at 0.5: with the ARB commands rate limited in every law,
 the design without it asked for ARB moves the actuator cannot make (training score 32.9, against 17.7 with it).
 
+a_y feed-forward (issue 11): ``LpvWeights.ay_feedforward = k`` adds k U_y a_y to the ARB commands in the plant
+and in the law, so the synthesis designs the feedback around it.  The shipped set has k = 0.5: a lower worst
+ratio on every case set (benchmarks/results/lpv-ay-feedforward.md); k = 1 made the manoeuvres' roll worse, because
+the a_y channel is slack in the synthesis (gamma is the same 21.66 with and without the term).
+
 The LPV damper channel is structural.  gamma is set by the road -> roll-acceleration channel, the road roll above
 the 5 Hz ARB bandwidth (18.9 of 21.7, ``benchmarks/lpv_gamma_channels.py``); at rho = 0 the dampers have no
 authority, so heave and pitch there are the nominal car's and the synthesis gains nothing by using the dampers

@@ -237,7 +237,7 @@ def test_the_designed_in_ay_feedforward_holds_a_steady_turn_level_and_the_law_re
     """``ay_feedforward = k`` puts k U_y a_y on the ARB commands in the plant: with k = 1 and no feedback a steady
     a_y leaves the body level (U_y is the steady-turn ARB force), and the ARB rate output sees the feed-forward's
     command step.  At k = 0 the design inputs are those of before; the run-time law takes k from the artifact's
-    weights, so a design with k gives the commands of the run-time option with the same k."""
+    weights, so a design with k + 0.5 gives the commands of the same design with the run-time option 0.5."""
     from controllers.generalized_plant import ay_feedforward_gain
     from controllers.lpv_model import LpvWeights, lpv_generalized_plant
 
@@ -255,8 +255,9 @@ def test_the_designed_in_ay_feedforward_holds_a_steady_turn_level_and_the_law_re
     np.testing.assert_allclose(fed.D110[-2:, i_ay], rate, rtol=1e-12)
     np.testing.assert_array_equal(plain.D110[-2:, i_ay], 0.0)
     assert "ay_feedforward" not in LpvWeights().as_dict()
-    designed = dataclasses.replace(artifact, info={**artifact.info,
-                                                   "weights": {**artifact.info["weights"], "ay_feedforward": 0.5}})
+    own = artifact.info["weights"].get("ay_feedforward", 0.0)  # the design's own k (the shipped set has one)
+    designed = dataclasses.replace(artifact, info={**artifact.info, "weights": {**artifact.info["weights"],
+                                                                               "ay_feedforward": own + 0.5}})
     a = lpv.LpvHinfController(designed, params)
     b = lpv.LpvHinfController(artifact, params, ay_feedforward=0.5)
     meas = [0.0] * 20

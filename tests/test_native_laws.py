@@ -171,8 +171,8 @@ def test_generated_lpv_law_gives_the_python_commands_beyond_the_scheduling_box(t
 @pytest.mark.skipif(CC is None, reason="no C compiler")
 def test_generated_lpv_law_adds_the_designed_in_a_y_feedforward_as_the_python_law_does(tmp_path):
     """``LpvWeights.ay_feedforward`` (the designed-in k U_y a_y on the ARB requests): the C law reads k from the
-    artifact as the Python law does and gives its commands with a_y swept; the shipped design (no such weight)
-    is given k = 0.7 in memory, which is enough to test the run-time path (the synthesis is not needed)."""
+    artifact as the Python law does and gives its commands with a_y swept; the shipped design is given another
+    k (0.7) in memory, which is enough to test the run-time path (the synthesis is not needed)."""
     import dataclasses
 
     from controllers import lpv
