@@ -8,7 +8,8 @@ Every variant is one full 16-vertex synthesis (one LMI problem certifying gamma 
 a hand-picked comparison of a few weight sets, not a CMA-ES run (a synthesis takes minutes).  It prints the
 synthesis time, gamma and the LMI residuals, the +-20 % grid, and the score of controllers.tuning.objective on
 the ten training scenarios (the same score the LQR and H-inf tunings minimise); the artifacts are saved to
-``--out`` so the chosen one can be written to ``controllers/tuned/lpv-hinf.json`` with ``--write N``.
+``--out`` so the chosen one can be written to ``controllers/tuned/lpv-hinf.json`` with ``--write N`` (merged into the
+record there: its earlier variants and their notes are kept).
 """
 from __future__ import annotations
 
@@ -41,6 +42,31 @@ def synthesise(task):
     return str(path)
 
 
+def merged_record(shipped: dict | None, chosen: dict, run: list[dict]) -> dict:
+    """The LPV record after choosing ``chosen`` (a variant record of this script): the shipped record's variants
+    and ``variants_tried`` kept, this run's variants appended, the shipped best moved to ``variants_tried``.
+
+    ``run`` holds every variant record of this run (its ``variants`` list is the same in each); the wall time
+    grows by the sum of their syntheses (an upper bound when they ran two at a time).
+    """
+    if shipped is None:
+        return chosen
+    rec = dict(shipped)
+    before = list(shipped.get("variants", []))
+    tried = list(shipped.get("variants_tried", []))
+    if "chosen_index" in shipped and before:
+        tried.append({"overrides": before[shipped["chosen_index"]], "score": round(shipped["best"]["score"], 3),
+                      "note": "the set shipped before"})
+    rec["variants"] = before + list(chosen["variants"])
+    rec["variants_tried"] = tried
+    rec["chosen_index"] = len(before) + chosen["chosen_index"]
+    rec["budget"] = rec["evaluations"] = len(rec["variants"])
+    rec["wall_time_s"] = float(shipped.get("wall_time_s") or 0.0) + sum(float(r.get("wall_time_s") or 0.0)
+                                                                         for r in run)
+    rec["best"] = chosen["best"]
+    return rec
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("variants", nargs="*")
@@ -52,8 +78,10 @@ def main() -> None:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     if args.write is not None:
-        rec = json.loads((out / f"variant-{args.write}.json").read_text())
         path = tuning.TUNED_DIR / "lpv-hinf.json"
+        rec = merged_record(json.loads(path.read_text()) if path.exists() else None,
+                            json.loads((out / f"variant-{args.write}.json").read_text()),
+                            [json.loads(f.read_text()) for f in sorted(out.glob("variant-*.json"))])
         path.write_text(json.dumps(rec, indent=1, default=float) + "\n")
         print(f"wrote {path}")
         return

@@ -264,3 +264,28 @@ def test_the_designed_in_ay_feedforward_holds_a_steady_turn_level_and_the_law_re
     meas[19] = 2.0
     for _ in range(50):
         assert a.step(meas) == b.step(meas)
+
+
+def test_lpv_comfort_write_merges_a_chosen_variant_into_the_record_and_keeps_its_history():
+    """benchmarks/lpv_comfort.py --write N: the shipped record's variants and notes stay, this run's variants are
+    appended, the chosen index points at the chosen one, and the shipped best becomes a tried variant."""
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "lpv_comfort.py"
+    spec = importlib.util.spec_from_file_location("lpv_comfort", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    shipped = json.loads((Path(lpv.__file__).parent / "tuned" / "lpv-hinf.json").read_text())
+    run = [{"variants": [{"a": 1}, {"b": 2}], "chosen_index": i, "wall_time_s": 10.0 + i,
+            "best": {"weights": {"x": i}, "score": 5.0 + i}} for i in range(2)]
+    rec = mod.merged_record(shipped, run[1], run)
+    n = len(shipped["variants"])
+    assert rec["variants"] == shipped["variants"] + [{"a": 1}, {"b": 2}]
+    assert rec["chosen_index"] == n + 1 and rec["variants"][rec["chosen_index"]] == {"b": 2}
+    assert rec["budget"] == rec["evaluations"] == n + 2
+    assert rec["best"] == run[1]["best"] and rec["wall_time_s"] == pytest.approx(shipped["wall_time_s"] + 21.0)
+    assert rec["variants_tried"][:-1] == shipped["variants_tried"]
+    assert rec["variants_tried"][-1]["overrides"] == shipped["variants"][shipped["chosen_index"]]
+    assert mod.merged_record(None, run[0], run) == run[0]
