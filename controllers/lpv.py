@@ -330,8 +330,8 @@ class LpvHinfController:
         self._rho_max = float(info["rho_max"])
         self._y_inv = 1.0 / np.asarray(info["y_scale"])
         self._u_scale = np.asarray(info["u_scale"])
-        self._force_box = LpvWeights(**{k: v for k, v in info["weights"].items()
-                                        if k in LpvWeights.__dataclass_fields__}).out_of_box == "force"
+        design = LpvWeights(**{k: v for k, v in info["weights"].items() if k in LpvWeights.__dataclass_fields__})
+        self._force_box = design.out_of_box == "force"
         self._c0 = params.c_nominal
         self._c_min, self._c_max = params.damper_c_min, params.damper_c_max
         self._f_max = params.arb_force_max
@@ -340,7 +340,7 @@ class LpvHinfController:
         # against the rate-limited actuator, so the controller's model does not wind up on the 20 kN/s
         self._anti_windup = anti_windup
         self._aw = ArbModelRecovery(anti_windup_model(params, sample_time), params, sample_time)
-        k_ff = float(info["weights"].get("ay_feedforward", 0.0)) + ay_feedforward  # designed-in + extra
+        k_ff = design.ay_feedforward + ay_feedforward  # designed-in + extra
         self._ay_ff = k_ff * ay_feedforward_gain(params) if k_ff else None
         self._v = np.zeros(k + ny)
         self.reset()
