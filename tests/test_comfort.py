@@ -47,17 +47,20 @@ def _seen(entries, variants) -> tuple[set, set]:
     return seeds, cases
 
 
-@pytest.mark.parametrize("table, build, prefix, role", [
+#: the hold-out sets in the order they were added: (variant table, builder, name prefix, description role)
+HOLDOUT_SETS = [
     ("HOLDOUT_VARIANTS", "holdout_scenarios", "hold-", "[hold-out variant of"),
     ("HOLDOUT2_VARIANTS", "holdout2_scenarios", "hold2-", "[second hold-out variant of"),
     ("HOLDOUT3_VARIANTS", "holdout3_scenarios", "hold3-", "[third hold-out variant of"),
-])
+]
+
+
+@pytest.mark.parametrize("table, build, prefix, role", HOLDOUT_SETS)
 def test_holdout_scenarios_are_new_cases_and_outlast_their_run(table, build, prefix, role):
     """Each hold-out set shares no road seed and no (base, speed) case with training, validation or the sets
     before it."""
-    order = ["HOLDOUT_VARIANTS", "HOLDOUT2_VARIANTS", "HOLDOUT3_VARIANTS"]
-    builds = {"HOLDOUT_VARIANTS": ev.holdout_scenarios, "HOLDOUT2_VARIANTS": ev.holdout2_scenarios}
-    earlier = [(getattr(ev, t), builds[t]()) for t in order[:order.index(table)]]
+    before = HOLDOUT_SETS[:[t for t, *_ in HOLDOUT_SETS].index(table)]
+    earlier = [(getattr(ev, t), getattr(ev, b)()) for t, b, *_ in before]
     seen_seeds, seen_cases = _seen(list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios()
                                    + [e for _, entries in earlier for e in entries],
                                    [ev.VALIDATION_VARIANTS] + [t for t, _ in earlier])
