@@ -1,7 +1,8 @@
 """Issue 11 targets: the MIMO controllers against the best semi-active baseline on the ISO 2631 metrics.
 
     OPENBLAS_NUM_THREADS=1 .venv/bin/python benchmarks/comfort_targets.py [--controllers lqr-ca,hinf-ca,lpv-hinf]
-        [--sets training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy,holdout3,holdout3-heavy]
+        [--sets training,validation,heavy,holdout,holdout-heavy,holdout2,holdout2-heavy,holdout3,holdout3-heavy,
+              holdout4,holdout4-heavy]
         [--thesis-allocation]
         [--record OUT/tuning.json ...] [--samples K] [--processes 2]
         [--json build/comfort/targets.json]
@@ -27,7 +28,9 @@ judge several candidates (benchmarks/results/holdout-protocol.md); ``holdout2`` 
 second such set (controllers.evaluation.HOLDOUT2_VARIANTS), once the first had judged two candidate lineages
 (benchmarks/results/lqr-pitch-hold.md); ``holdout3`` and ``holdout3-heavy``, a third
 (controllers.evaluation.HOLDOUT3_VARIANTS), once the second had judged one lineage twice
-(benchmarks/results/lqr-polish-continued.md).  ``--samples K`` judges each random-road
+(benchmarks/results/lqr-polish-continued.md); ``holdout4`` and ``holdout4-heavy``, a fourth
+(controllers.evaluation.HOLDOUT4_VARIANTS), once the third had judged two lineages
+(benchmarks/results/hinf-modal-blend-tuned.md).  ``--samples K`` judges each random-road
 case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
@@ -65,6 +68,8 @@ CASE_SETS = {
     "holdout2-heavy": (ev.holdout2_scenarios, True),
     "holdout3": (ev.holdout3_scenarios, False),
     "holdout3-heavy": (ev.holdout3_scenarios, True),
+    "holdout4": (ev.holdout4_scenarios, False),
+    "holdout4-heavy": (ev.holdout4_scenarios, True),
 }
 
 

@@ -90,13 +90,17 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     ``"arb-lag-share"`` adds the "qp" allocation's ARB-lag share on the road, the |a_y| gate and the share beyond
     it (:func:`controllers.allocation.arb_lag_share`), starting at the by-hand trials' 1, 0.2 m/s^2 and 0.03
     (``benchmarks/results/hinf-arb-lag-share.md``: the dampers making up the ARB gap in a turn is what costs the
-    sine with dwell its W_k).
+    sine with dwell its W_k).  ``"modal-blend"`` searches the heave half of :func:`controllers.hinf.modal_blend`
+    with the roll half held at the shipped weights (:func:`modal_blend_parts`).
     """
     from . import hinf
 
     if model not in HINF_MODELS:
         raise ValueError(f"hinf-ca design model {model!r}: use one of {', '.join(HINF_MODELS)}")
+    if model == "modal-blend":
+        return modal_blend_parts()
     w = hinf.WEIGHTS.as_dict()
+    w.pop("modal_heave", None)
     w.update(heave_weighting="iso", roll_acc_weighting="iso", pitch_acc_scale=1.0, allocation="qp")
     parts = model.split("+")
     if "feedforward" in parts:
@@ -135,11 +139,61 @@ def hinf_problem_parts(model: str = "thesis") -> tuple[dict, list[TunedParameter
     return w, params
 
 
+#: the start of the modal blend's heave half: the weights of benchmarks/results/tune-hinf-ca-heave-road-ff.json
+#: that differ from the shipped H-inf + CA set (its heave road, damper effort, deflection size, boost, feed-forward)
+MODAL_HEAVE_START = {"roll_rate": {"scale": 0.26268312958361045}, "deflection_scale": 0.23329210745592877,
+                     "damper_force_scale": 1584.893192461114, "damper_boost": 2.6309930678282485,
+                     "ay_feedforward": True, "heave_road_bound": 1.5}
+
+
+def modal_blend_parts() -> tuple[dict, list[TunedParameter]]:
+    """H-inf + CA as a modal blend (:func:`controllers.hinf.modal_blend`): the roll half the shipped weights,
+    the heave half searched; 10 log-scaled scalars.
+
+    The heave half's W_k, W_e pitch, pitch rate, deflection and damper effort sizes, its heave road and its damper
+    boost; the roll half's damper boost; the allocation metric's roll and pitch weights (heave 1), which choose
+    what the four shared semi-active intervals keep when the halves' requests together do not fit: the by-hand
+    trials on the training set (benchmarks/results/hinf-modal-blend-tuned.md) start the roll weight at 20, where
+    the rough roads got back the roll the plain blend lost (class E 1.26 -> 0.98 of the best baseline).
+    """
+    from . import hinf
+
+    w = hinf.WEIGHTS.as_dict()
+    mh = {**MODAL_HEAVE_START, "heave_acc_scale": w["heave_acc_scale"], "pitch_acc_scale": w["pitch_acc_scale"],
+          "pitch_rate": {"scale": w["pitch_rate"]["scale"]}}
+    if w.get("modal_heave") is None:  # the shipped set is one design: its heave half starts as above
+        w["alloc_roll"] = 20.0
+    else:  # the shipped set is a blend already: its own heave half is the start
+        mh.update(w["modal_heave"])
+    w["modal_heave"] = mh
+    lg = math.log10
+    params = [
+        TunedParameter("heave half: W_k heave size", ("modal_heave", "heave_acc_scale"), -2.0, 0.5,
+                       lg(mh["heave_acc_scale"])),
+        TunedParameter("heave half: W_e pitch acc size", ("modal_heave", "pitch_acc_scale"), -1.5, 1.0,
+                       lg(mh["pitch_acc_scale"])),
+        TunedParameter("heave half: pitch rate size", ("modal_heave", "pitch_rate", "scale"), -2.0, 0.0,
+                       lg(mh["pitch_rate"]["scale"])),
+        TunedParameter("heave half: deflection size", ("modal_heave", "deflection_scale"), -2.3, -0.3,
+                       lg(mh["deflection_scale"])),
+        TunedParameter("heave half: W_u damper size", ("modal_heave", "damper_force_scale"), 1.5, 3.7,
+                       lg(mh["damper_force_scale"])),
+        TunedParameter("heave half: heave road size", ("modal_heave", "heave_road_bound"), -1.5, 1.0,
+                       lg(mh["heave_road_bound"])),
+        TunedParameter("heave half: damper boost", ("modal_heave", "damper_boost"), 0.0, 0.7,
+                       lg(mh["damper_boost"])),
+        TunedParameter("roll half: damper boost", ("damper_boost",), 0.0, 0.7, lg(w["damper_boost"])),
+        TunedParameter("allocation roll weight", ("alloc_roll",), -1.0, 2.0, lg(w["alloc_roll"])),
+        TunedParameter("allocation pitch weight", ("alloc_pitch",), -1.0, 1.5, lg(w["alloc_pitch"])),
+    ]
+    return w, params
+
+
 #: the design models each tunable controller can be searched on (the first is the default)
 LQR_MODELS = ("thesis", "arb-command", "arb-lag-share", "arb-lag-share+damper-roll",
               "arb-lag-share+damper-roll+high-pass")
 HINF_MODELS = ("thesis", "heave-road", "feedforward", "heave-road+feedforward", "heave-road+roll-road+feedforward",
-               "heave-road+feedforward+deflection-lf", "arb-lag-share")
+               "heave-road+feedforward+deflection-lf", "arb-lag-share", "modal-blend")
 DESIGN_MODELS = {"lqr-ca": LQR_MODELS, "hinf-ca": HINF_MODELS}
 
 PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
@@ -170,4 +224,4 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
                          worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap))
 
 
-__all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts"]
+__all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts", "modal_blend_parts"]

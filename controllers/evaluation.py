@@ -185,6 +185,25 @@ HOLDOUT3_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold3-turn-180-75", {"speed_kmh": 75.0, "duration_s": 24.0}),
     ("turn-180-steer", "hold3-turn-180-steer-75", {"speed_kmh": 75.0, "duration_s": 24.0}),
 )
+#: the fourth hold-out set (issue 11): added when the third had judged two lineages (the LQR + CA polish continued
+#: and the LPV-H-inf a_y feed-forward), so that the H-inf + CA modal blend, a new lineage, is judged on cases no
+#: run has seen.  New seeds (61-69) and (case, speed) pairs no other set has; each lineage from then on is tested
+#: on these once (benchmarks/results/hinf-modal-blend-tuned.md).  Fixed before any run on them.
+HOLDOUT4_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold4-iso8608-a-105-s61", {"speed_kmh": 105.0, "seed": 61}),
+    ("iso8608-a-100", "hold4-iso8608-a-75-s62", {"speed_kmh": 75.0, "seed": 62}),
+    ("iso8608-b-80", "hold4-iso8608-b-95-s63", {"speed_kmh": 95.0, "seed": 63}),
+    ("iso8608-b-80", "hold4-iso8608-b-65-s64", {"speed_kmh": 65.0, "seed": 64}),
+    ("iso8608-c-60", "hold4-iso8608-c-65-s65", {"speed_kmh": 65.0, "seed": 65}),
+    ("iso8608-c-60", "hold4-iso8608-c-45-s66", {"speed_kmh": 45.0, "seed": 66}),
+    ("iso8608-d-40", "hold4-iso8608-d-48-s67", {"speed_kmh": 48.0, "seed": 67}),
+    ("iso8608-d-40", "hold4-iso8608-d-28-s68", {"speed_kmh": 28.0, "seed": 68}),
+    ("iso8608-e-20", "hold4-iso8608-e-22-s69", {"speed_kmh": 22.0, "seed": 69}),
+    ("ramp", "hold4-ramp-38", {"speed_kmh": 38.0}),
+    ("two-bumps", "hold4-two-bumps-42", {"speed_kmh": 42.0}),
+    ("turn-180", "hold4-turn-180-65", {"speed_kmh": 65.0, "duration_s": 26.0}),
+    ("turn-180-steer", "hold4-turn-180-steer-65", {"speed_kmh": 65.0, "duration_s": 26.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -207,6 +226,11 @@ def holdout2_scenarios() -> list[dict]:
 def holdout3_scenarios() -> list[dict]:
     """The generated third hold-out scenarios (nominal car; :data:`HOLDOUT3_VARIANTS`)."""
     return [variant(base, name, role="third hold-out", **kw) for base, name, kw in HOLDOUT3_VARIANTS]
+
+
+def holdout4_scenarios() -> list[dict]:
+    """The generated fourth hold-out scenarios (nominal car; :data:`HOLDOUT4_VARIANTS`)."""
+    return [variant(base, name, role="fourth hold-out", **kw) for base, name, kw in HOLDOUT4_VARIANTS]
 
 
 def heavy_car() -> dict:

@@ -149,11 +149,14 @@ class HinfWeights:
     # synthesis: the central (minimum-entropy) controller at gamma = gamma_relax * the smallest certified gamma;
     # 1 = the thesis's near-optimal design, larger = closer to the H2 (LQG) design of the same plant
     gamma_relax: float = 1.0
+    # modal blend (controllers.hinf.modal_blend): overrides of this weight set for a second design whose
+    # left-right *mean* damper requests replace this design's (the heave / pitch half of the car); None: one design
+    modal_heave: dict | None = None
 
     def as_dict(self) -> dict:
         """The weight set as plain data; each opt-in field (heave road, roll road, a_y feed-forward,
-        ``gamma_relax``, the deflection weight's low-frequency factor, the ARB-lag share) only when it is on, so
-        the designs made before it existed keep their hashes."""
+        ``gamma_relax``, the deflection weight's low-frequency factor, the ARB-lag share, the modal blend's heave
+        half) only when it is on, so the designs made before it existed keep their hashes."""
         d = asdict(self)
         if self.heave_road_bound <= 0:
             del d["heave_road_bound"], d["heave_road_bandwidth_hz"]
@@ -167,6 +170,8 @@ class HinfWeights:
             del d["ay_feedforward"]
         if self.arb_lag_share == 1.0 and self.arb_lag_cornering == 1.0:
             del d["arb_lag_share"], d["arb_lag_gate"], d["arb_lag_cornering"]
+        if self.modal_heave is None:
+            del d["modal_heave"]
         return d
 
     def exogenous(self) -> list[str]:
@@ -181,7 +186,10 @@ class HinfWeights:
         for k, v in data.items():
             if k not in cls.__dataclass_fields__:
                 raise ValueError(f"unknown H-inf weight {k!r}")
-            kw[k] = FirstOrderSpec(**v) if isinstance(v, dict) else v
+            if k == "modal_heave":  # overrides in this same JSON form, checked when the heave half is built
+                kw[k] = None if v is None else dict(v)
+            else:
+                kw[k] = FirstOrderSpec(**v) if isinstance(v, dict) else v
         return cls(**kw)
 
     def perf_signals(self) -> list[str]:

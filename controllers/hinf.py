@@ -140,6 +140,8 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
         Matrices ``Ak, Bk, Ck, Dk`` (discrete, reading the 20 MEASUREMENTS, writing the 6 force requests),
         ``Ac, Bc, Cc, Dc`` (continuous, MEASURED -> forces) and the info record.
     """
+    if weights.modal_heave is not None:
+        return _modal_design(params, sample_time, weights, reduce_order)
     started = time.perf_counter()
     P = generalized_plant(params, weights)
     nmeas, ncon = len(MEASURED), len(CONTROL_INPUTS)
@@ -196,6 +198,85 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
                 "Ac": Kp.A, "Bc": Kp.B, "Cc": Kp.C, "Dc": Kp.D,
                 "Aaw": Aaw, "Baw": Baw, "Caw": Caw, "M_alloc": allocation_metric(params, weights)}
     return DesignArtifact(CONTROLLER_NAME, matrices, info)
+
+
+# per-axle projections of the four damper requests (fl, fr, rl, rr): left-right mean and half-difference
+_MEAN = np.kron(np.eye(2), 0.5 * np.array([[1.0, 1.0], [1.0, 1.0]]))
+_DIFF = np.kron(np.eye(2), 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]]))
+
+
+def modal_blend(heave: DesignArtifact, roll: DesignArtifact) -> DesignArtifact:
+    """One controller from two designs: ``heave``'s symmetric damper requests, ``roll``'s antisymmetric ones.
+
+    The linear car (4.8) is left-right symmetric, so its heave / pitch half (each axle's left-right mean damper
+    force, the road's mean, a_x) and its roll / warp half (each axle's half-difference of the damper forces, the
+    ARBs, the road's difference, a_y) do not interact; one gamma over both makes one of them slack
+    (benchmarks/results/design-delivery-gap.md).  The blend keeps each axle's left-right mean of ``heave``'s four
+    damper requests, the half-difference of ``roll``'s and ``roll``'s two ARB requests.  Each design's damper
+    boost is folded into its rows (the blend's boost is 1), in the discrete and the continuous matrices, so
+    :func:`linear_closed_loop` and the robust-stability grid see the law that runs.  Both controllers read the
+    same measurements; the blend is block-diagonal in its states (order = the sum of the two).  The run-time
+    law is the unchanged :class:`HinfCaController` with ``roll``'s allocation metric, anti-windup model and
+    ARB-lag parameters.
+
+    Parameters
+    ----------
+    heave, roll
+        Designs of :func:`design` at the same sample time.
+
+    Returns
+    -------
+    DesignArtifact
+        ``roll``'s artifact with the blended ``Ak, Bk, Ck, Dk`` and ``Ac, Bc, Cc, Dc``.
+    """
+    mh, mr = heave.matrices, roll.matrices
+    Ps, Pa = np.zeros((6, 6)), np.zeros((6, 6))
+    Ps[:4, :4] = float(heave.info.get("damper_boost", 1.0)) * _MEAN
+    Pa[:4, :4] = float(roll.info.get("damper_boost", 1.0)) * _DIFF
+    Pa[4:, 4:] = np.eye(2)
+    matrices = dict(mr)
+    for a, b, c, d in (("Ak", "Bk", "Ck", "Dk"), ("Ac", "Bc", "Cc", "Dc")):
+        nh, nr = mh[a].shape[0], mr[a].shape[0]
+        matrices[a] = np.block([[mh[a], np.zeros((nh, nr))], [np.zeros((nr, nh)), mr[a]]])
+        matrices[b] = np.vstack([mh[b], mr[b]])
+        matrices[c] = np.hstack([Ps @ mh[c], Pa @ mr[c]])
+        matrices[d] = Ps @ mh[d] + Pa @ mr[d]
+    info = dict(roll.info)
+    info["damper_boost"] = 1.0  # folded into C and D
+    return DesignArtifact(CONTROLLER_NAME, matrices, info)
+
+
+def _modal_design(params: VehicleParams, sample_time: float, weights: HinfWeights,
+                  reduce_order: int | None) -> DesignArtifact:
+    """:func:`design` of a weight set with ``modal_heave``: the roll half is ``weights`` without it, the heave
+    half ``weights`` with its overrides; the two are composed by :func:`modal_blend`."""
+    from dataclasses import replace
+
+    roll_w = replace(weights, modal_heave=None)
+    heave_w = weights_with(weights.modal_heave, base=roll_w)
+    roll = design(params, sample_time, roll_w, reduce_order)
+    heave = design(params, sample_time, heave_w, reduce_order)
+    blend = modal_blend(heave, roll)
+    info = blend.info
+    halves = {}
+    for name, art in (("heave", heave), ("roll", roll)):
+        halves[name] = {k: art.info[k] for k in ("gamma", "synthesis_time_s", "controller_order",
+                                                 "closed_loop_max_real_pole", "channel_norms", "damper_boost")}
+    cl = linear_closed_loop(blend, params)
+    info.update({
+        "weights": weights.as_dict(),
+        "modal_blend": halves,
+        "solver": "two syntheses (" + roll.info["solver"] + "): the roll half's gamma is 'gamma', the heave half's "
+                  "'modal_blend.heave.gamma'; the blend has no single certified gamma",
+        "synthesis_time_s": roll.info["synthesis_time_s"] + heave.info["synthesis_time_s"],
+        "controller_order_full": heave.info["controller_order_full"] + roll.info["controller_order_full"],
+        "controller_order": blend.matrices["Ak"].shape[0],
+        "closed_loop_max_real_pole": float(np.max(np.linalg.eigvals(cl.A).real)),
+        "closed_loop": "the linear car with actuator lags and the blend, allocation ideal (linear_closed_loop)",
+    })
+    if TUNING is not None and weights == WEIGHTS:
+        info["tuning"] = artifact_record(TUNING)
+    return DesignArtifact(CONTROLLER_NAME, blend.matrices, info)
 
 
 def allocation_metric(params: VehicleParams, w: HinfWeights) -> np.ndarray:

@@ -52,6 +52,7 @@ HOLDOUT_SETS = [
     ("HOLDOUT_VARIANTS", "holdout_scenarios", "hold-", "[hold-out variant of"),
     ("HOLDOUT2_VARIANTS", "holdout2_scenarios", "hold2-", "[second hold-out variant of"),
     ("HOLDOUT3_VARIANTS", "holdout3_scenarios", "hold3-", "[third hold-out variant of"),
+    ("HOLDOUT4_VARIANTS", "holdout4_scenarios", "hold4-", "[fourth hold-out variant of"),
 ]
 
 

@@ -132,7 +132,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "hinf-ca: parts joined by '+' (controllers.comfort.HINF_MODELS): heave-road "
                         "adds a common-mode heave road and its size, roll-road a roll road and its size, feedforward "
                         "the static a_y feed-forward on the ARB commands, deflection-lf the deflection weight's "
-                        "low-frequency factor, arb-lag-share the allocation's share of the ARB lag")
+                        "low-frequency factor, arb-lag-share the allocation's share of the ARB lag; modal-blend "
+                        "searches the heave half of a two-design blend (controllers.hinf.modal_blend) with the "
+                        "shipped roll half")
     p.add_argument("--loss-weight", type=float, default=None, metavar="W",
                    help="objective score per W_k vertical / W_e roll pair above the best baseline (default 0.02, "
                         "the weight of the shipped searches; 0.25 keeps a search from trading wins for a lower "
