@@ -53,6 +53,15 @@ ISO comfort (issue 11)
     shipped set, 1.5-10 x moved the tuner's score 8.42 -> 8.46-8.47 and no end of a metric's range by more than 0.02
     (benchmarks/weight_trials.py), so the design is held by the plant it is given, not by how close to the optimal
     gamma it is solved.
+
+Modal blend (issue 11)
+    ``HinfWeights.modal_heave`` (a dict of weight overrides) makes the design two syntheses: the weight set
+    itself for the roll / warp half and the set with the overrides for the heave / pitch half, composed by
+    :func:`modal_blend` (each axle's left-right mean damper request from the heave half, the half-difference and
+    the ARBs from the roll half).  One gamma over both halves makes one of them slack; the blend gives each its
+    own.  The linear car does not couple the halves, the semi-active car does: the four corners' intervals
+    [c_min zdef', c_max zdef'] are shared, and the "qp" allocation's metric (``alloc_roll``, ``alloc_pitch``)
+    decides what a too-large sum keeps (benchmarks/results/hinf-modal-blend.md, hinf-modal-blend-tuned.md).
 """
 from __future__ import annotations
 

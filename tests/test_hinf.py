@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from controllers import hinf
+from controllers.artifact import DesignArtifact
 from controllers.closed_loop import simulate_closed_loop
 from controllers.generalized_plant import (
     CONTROL_INPUTS,
@@ -29,7 +30,7 @@ PERF_OUTPUTS = hinf.WEIGHTS.perf_outputs()  # the shipped (tuned) weight set's p
 #: the shipped set with every opt-in structure off: the reference of the structure tests below
 PLAIN_WEIGHTS = replace(hinf.WEIGHTS, heave_road_bound=0.0, roll_road_bound=0.0, ay_feedforward=False,
                         deflection_low_frequency_factor=1.0, gamma_relax=1.0, arb_lag_share=1.0, arb_lag_gate=0.0,
-                        arb_lag_cornering=1.0)
+                        arb_lag_cornering=1.0, modal_heave=None)
 
 
 @pytest.fixture(scope="module")
@@ -366,3 +367,91 @@ def test_deflection_low_frequency_factor_weighs_slow_travel_more(params, plain_p
     s = 2j * np.pi * 1.0  # at the corner: |(j w_c + 4 w_c) / (j w_c + w_c)| = sqrt(17 / 2)
     G, G0 = P(s)[np.ix_(iz, iw)], plain_plant(s)[np.ix_(iz, iw)]
     np.testing.assert_allclose(np.abs(G), np.sqrt(17 / 2) * np.abs(G0), rtol=1e-6, atol=1e-9 * np.abs(G0).max())
+
+
+def _random_design(rng, n: int, boost: float) -> DesignArtifact:
+    """A stable random controller in the artifact layout (n states, 20 measurements in, 6 forces out)."""
+    ny = len(MEASUREMENTS)
+    m = {"Ak": 0.9 * np.diag(rng.uniform(-1, 1, n)), "Bk": rng.normal(size=(n, ny)),
+         "Ck": rng.normal(size=(6, n)), "Dk": rng.normal(size=(6, ny)),
+         "Ac": -np.diag(rng.uniform(1, 5, n)), "Bc": rng.normal(size=(n, len(MEASURED))),
+         "Cc": rng.normal(size=(6, n)), "Dc": rng.normal(size=(6, len(MEASURED))),
+         "M_alloc": np.eye(6) * boost}
+    return DesignArtifact(hinf.CONTROLLER_NAME, m, {"damper_boost": boost, "sample_time": 1e-3})
+
+
+def test_modal_blend_keeps_each_halfs_own_modal_part_of_the_requests():
+    """The blend's damper requests are each axle's left-right mean of the heave design's (times its boost) plus
+    the half-difference of the roll design's (times its boost); its ARB requests are the roll design's."""
+    rng = np.random.default_rng(3)
+    heave, roll = _random_design(rng, 3, 2.5), _random_design(rng, 2, 1.5)
+    blend = hinf.modal_blend(heave, roll)
+    assert blend.info["damper_boost"] == 1.0 and blend.matrices["M_alloc"] is roll.matrices["M_alloc"]
+
+    def run(art, ys):
+        m = art.matrices
+        x, out = np.zeros(m["Ak"].shape[0]), []
+        for y in ys:
+            out.append(m["Ck"] @ x + m["Dk"] @ y)
+            x = m["Ak"] @ x + m["Bk"] @ y
+        return np.array(out)
+
+    ys = rng.normal(size=(40, len(MEASUREMENTS)))
+    fb, fh, fr = run(blend, ys), run(heave, ys), run(roll, ys)
+    mean = lambda f: 0.5 * (f[:, [0, 2]] + f[:, [1, 3]])  # noqa: E731 - per axle (front, rear)
+    half = lambda f: 0.5 * (f[:, [0, 2]] - f[:, [1, 3]])  # noqa: E731
+    np.testing.assert_allclose(mean(fb[:, :4]), 2.5 * mean(fh[:, :4]), atol=1e-10)
+    np.testing.assert_allclose(half(fb[:, :4]), 1.5 * half(fr[:, :4]), atol=1e-10)
+    np.testing.assert_allclose(fb[:, 4:], fr[:, 4:], atol=1e-12)
+    # the continuous matrices are blended the same way (linear_closed_loop and the stability grid use them)
+    s = 2j * np.pi * 1.7
+    tf = lambda m: m["Cc"] @ np.linalg.solve(s * np.eye(len(m["Ac"])) - m["Ac"], m["Bc"]) + m["Dc"]  # noqa: E731
+    Gb, Gh, Gr = tf(blend.matrices), tf(heave.matrices), tf(roll.matrices)
+    M = np.kron(np.eye(2), 0.5 * np.ones((2, 2)))
+    np.testing.assert_allclose(M @ Gb[:4], 2.5 * M @ Gh[:4], atol=1e-10)
+    np.testing.assert_allclose((np.eye(4) - M) @ Gb[:4], 1.5 * (np.eye(4) - M) @ Gr[:4], atol=1e-10)
+
+
+def test_modal_heave_design_is_the_blend_of_its_two_syntheses(params):
+    """``modal_heave``: a second synthesis for the heave half, blended with the weight set's own design; the
+    composite closes a stable loop on the linear car over the +-20 % grid; off by default and out of the record."""
+    from controllers.registry import robust_stability_grid
+
+    assert HinfWeights().modal_heave is None and "modal_heave" not in HinfWeights().as_dict()
+    mh = {"heave_road_bound": 1.5, "damper_force_scale": 1000.0, "deflection_scale": 0.2, "damper_boost": 2.0}
+    w = replace(PLAIN_WEIGHTS, modal_heave=mh)
+    assert HinfWeights.from_dict(w.as_dict()) == w and w.as_dict()["modal_heave"] == mh
+    art = hinf.design(params, weights=w)
+    roll = hinf.design(params, weights=PLAIN_WEIGHTS)
+    heave = hinf.design(params, weights=hinf.weights_with(mh, base=PLAIN_WEIGHTS))
+    expected = hinf.modal_blend(heave, roll)
+    for k in ("Ak", "Bk", "Ck", "Dk", "Ac", "Bc", "Cc", "Dc", "M_alloc"):
+        np.testing.assert_allclose(art.matrices[k], expected.matrices[k], rtol=1e-9, atol=1e-9)
+    info = art.info
+    assert info["modal_blend"]["heave"]["gamma"] == pytest.approx(heave.info["gamma"])
+    assert info["gamma"] == pytest.approx(roll.info["gamma"])
+    assert info["controller_order"] == heave.info["controller_order"] + roll.info["controller_order"]
+    assert info["weights"]["modal_heave"] == mh and info["damper_boost"] == 1.0
+    assert info["closed_loop_max_real_pole"] < 0
+    assert all(r["stable"] for r in robust_stability_grid("hinf-ca", art, params))
+
+
+def test_modal_blend_search_holds_the_roll_half_at_the_shipped_weights():
+    """``cosim tune --design-model modal-blend``: the start candidate is the shipped weight set plus a heave half;
+    outside the searched allocation weights and boost, the roll half is the shipped set itself."""
+    from controllers import comfort, tuning
+
+    base, pars = comfort.modal_blend_parts()
+    cand = hinf.weights_with(tuning.apply(base, pars, [p.start for p in pars]))
+    assert set(comfort.MODAL_HEAVE_START) <= set(cand.modal_heave)
+    searched = {p.path[0] for p in pars if p.path[0] != "modal_heave"}
+    assert searched == {"damper_boost", "alloc_roll", "alloc_pitch"}
+    shipped = replace(hinf.WEIGHTS, modal_heave=None).as_dict()
+    roll = replace(cand, modal_heave=None).as_dict()
+    assert {k: v for k, v in roll.items() if k not in searched} == {
+        k: v for k, v in shipped.items() if k not in searched}
+    for p in pars:  # every path is a number of the base weight set
+        node = base
+        for key in p.path:
+            node = node[key]
+        assert isinstance(node, float)
