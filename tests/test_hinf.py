@@ -53,6 +53,14 @@ def artifact(params):
     return hinf.design(params)
 
 
+@pytest.fixture(scope="module")
+def single(params, artifact):
+    """The one synthesis whose gamma the artifact reports: the shipped design, or a modal blend's roll half."""
+    if hinf.WEIGHTS.modal_heave is None:
+        return artifact
+    return hinf.design(params, weights=replace(hinf.WEIGHTS, modal_heave=None))
+
+
 def test_generalized_plant_dimensions_and_names(plant):
     d = dimensions(hinf.WEIGHTS)
     assert plant.ninputs == d["nw"] + d["nu"] == len(EXOGENOUS) + len(CONTROL_INPUTS)
@@ -73,21 +81,23 @@ def test_generalized_plant_dimensions_and_names(plant):
     assert plant.D[iy, list(plant.input_labels).index("w_ay")] > 0
 
 
-def test_gamma_is_the_norm_of_the_sampled_loop_that_runs(plant, artifact):
+def test_gamma_is_the_norm_of_the_sampled_loop_that_runs(plant, single, artifact):
     """gamma against an independent closed loop: the run-time (Tustin-discretised) controller matrices of the
     artifact, rescaled to the generalized plant's units, around the generalized plant discretised by ZOH at the
     controller's sample time.  The loop is stable and its H-infinity norm lies between gamma / 1.03 (gamma is
     certified on a 1.03^k grid above the optimum, which no controller beats) and gamma + 1 % (sampling at 1 kHz;
-    measured 82.67 against gamma = 83.82 and the continuous loop's 82.55)."""
+    measured 82.67 against gamma = 83.82 and the continuous loop's 82.55).  A modal blend reports its roll half's
+    gamma, which is checked on that half's own synthesis."""
     import control
 
-    gamma = artifact.info["gamma"]
-    assert np.isfinite(gamma) and gamma > 0 and artifact.info["status"] == "optimal"
-    m, w = artifact.matrices, hinf.WEIGHTS
+    assert artifact.info["gamma"] == pytest.approx(single.info["gamma"])
+    gamma = single.info["gamma"]
+    assert np.isfinite(gamma) and gamma > 0 and single.info["status"] == "optimal"
+    m, w = single.matrices, hinf.WEIGHTS
     to_scaled_y = np.diag(w.noise_levels())              # the inverse of hinf._physical_controller's scalings
     to_scaled_u = np.eye(len(CONTROL_INPUTS)) / w.force_scale
     cols = [MEASUREMENTS.index(n) for n in MEASURED]
-    ts = artifact.info["sample_time"]
+    ts = single.info["sample_time"]
     Kd = control.ss(m["Ak"], m["Bk"][:, cols] @ to_scaled_y, to_scaled_u @ m["Ck"],
                     to_scaled_u @ m["Dk"][:, cols] @ to_scaled_y, ts)
     loop = control.c2d(plant, ts, method="zoh").lft(Kd)
