@@ -202,6 +202,7 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
             loss_weight: float | None = None, pitch_cap: float | None = None,
             case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, worst_cap: float | None = None,
+            travel_margin: float = 1.0,
             **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
@@ -221,7 +222,8 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
                          LOSS_WEIGHT if loss_weight is None else float(loss_weight),
                          TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of,
                          pitch_hold=float(pitch_hold),
-                         worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap))
+                         worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap),
+                         travel_margin=float(travel_margin))
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts", "modal_blend_parts"]

@@ -85,7 +85,7 @@ def artifact_record(record: dict) -> dict:
         out["loss_weight"] = record["loss_weight"]
     if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
         out["pitch_cap"] = record["pitch_cap"]
-    for key in ("worst_cap", "pitch_hold", "pitch_ceilings"):  # only in the records of searches that set them
+    for key in ("worst_cap", "travel_margin", "pitch_hold", "pitch_ceilings"):  # only where a search set them
         if key in record:
             out[key] = record[key]
     if "design_model" in record:  # records written before the field do not name their design model
@@ -192,7 +192,7 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
               loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH,
               case_of: dict[str, str] | None = None, pitch_hold: float = 0.0,
               pitch_ceilings: dict[str, float] | None = None,
-              worst_cap: float = TARGET_WORST) -> tuple[float, dict]:
+              worst_cap: float = TARGET_WORST, travel_margin: float = 1.0) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
@@ -232,6 +232,10 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     worst_cap
         The W_k vertical / W_e roll ratio above which the worst-ratio hinge acts.  The default is the T1 bound,
         1.15; a search that must not raise the worst ratio of the design it starts from sets that design's.
+    travel_margin
+        The fraction of each bump-stop gap at which the bump-stop penalty starts (default 1: at the gap).  Below
+        1 the training car keeps that margin inside its stops, so a car with a few per cent more travel (the
+        heavier validation car) stays off them (benchmarks/results/hinf-modal-blend-tuned.md).
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -249,8 +253,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         ex = m["extra"]
         if ex["command_violations"]:
             hard[f"commands:{s}"] = HARD + ex["command_violations"] / 1000.0
-        over = max(ex["max_compression_m"] - ex["bump_gap_compression_m"],
-                   ex["max_rebound_m"] - ex["bump_gap_rebound_m"])
+        over = max(ex["max_compression_m"] - travel_margin * ex["bump_gap_compression_m"],
+                   ex["max_rebound_m"] - travel_margin * ex["bump_gap_rebound_m"])
         if over > 0:
             hard[f"bump_stop:{s}"] = HARD + 1000.0 * over
         h = m.get("handling")
@@ -335,6 +339,7 @@ class TuningProblem:
     #: ``"scenario|metric"`` -> the pitch ratio held (the start point's, :func:`pitch_ratios`)
     pitch_ceilings: dict[str, float] | None = None
     worst_cap: float = TARGET_WORST  # the W_k vertical / W_e roll ratio above which the worst-ratio hinge acts
+    travel_margin: float = 1.0  # the fraction of each bump-stop gap at which the bump-stop penalty starts
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -354,6 +359,8 @@ class TuningProblem:
             payload["case_of"] = self.case_of
         if self.worst_cap != TARGET_WORST:
             payload["worst_cap"] = self.worst_cap
+        if self.travel_margin != 1.0:
+            payload["travel_margin"] = self.travel_margin
         if self.pitch_hold > 0.0:  # the ceilings follow from the problem and its start point
             payload["pitch_hold"] = self.pitch_hold
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
@@ -450,6 +457,7 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             "car": problem.car, "loss_weight": problem.loss_weight, "pitch_cap": problem.pitch_cap,
             **({"case_of": dict(problem.case_of)} if problem.case_of else {}),
             **({"worst_cap": problem.worst_cap} if problem.worst_cap != TARGET_WORST else {}),
+            **({"travel_margin": problem.travel_margin} if problem.travel_margin != 1.0 else {}),
             **({"pitch_hold": problem.pitch_hold, "pitch_ceilings": dict(problem.pitch_ceilings or {})}
                if problem.pitch_hold > 0.0 else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
@@ -467,7 +475,8 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     results = evaluate([problem.spec(x) for x in X])
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                         pitch_cap=problem.pitch_cap, case_of=problem.case_of, pitch_hold=problem.pitch_hold,
-                        pitch_ceilings=problem.pitch_ceilings, worst_cap=problem.worst_cap) for r in results]
+                        pitch_ceilings=problem.pitch_ceilings, worst_cap=problem.worst_cap,
+                        travel_margin=problem.travel_margin) for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),

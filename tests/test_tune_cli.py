@@ -121,7 +121,7 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--method", "compass", "--start",
                  "controllers/tuned/lqr-ca.json", "--design-model", "arb-lag-share", "--sigma0", "0.05", "--budget",
                  "1", "--workers", "2", "--loss-weight", "0.25", "--pitch-cap", "1.1",
-                 "--pitch-hold", "3", "--worst-cap", "1.12")
+                 "--pitch-hold", "3", "--worst-cap", "1.12", "--travel-margin", "0.95")
     assert done.returncode == 0, done.stderr
     assert "compass search, step 0.05" in done.stderr and "poll   1:" in done.stderr
     record = json.loads((out / RECORD_NAME).read_text())
@@ -155,6 +155,7 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
     assert "pitch held at the start point's ratios: two-bumps" in done.stderr
     assert record["pitch_hold"] == 3.0 and art.info["tuning"]["pitch_hold"] == 3.0
     assert record["worst_cap"] == 1.12 and art.info["tuning"]["worst_cap"] == 1.12
+    assert record["travel_margin"] == 0.95 and art.info["tuning"]["travel_margin"] == 0.95
     ceilings = record["pitch_ceilings"]
     assert ceilings == pytest.approx(tuning.pitch_ratios(candidates[0]["breakdown"]), rel=1e-12)
     assert list(ceilings) == ["two-bumps|" + tuning.PITCH]
@@ -215,6 +216,7 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--samples", "0"], "--samples: 0 is outside 1..32"),
     (["--controller", "lqr-ca", "--pitch-hold", "-1"], "--pitch-hold: -1.0 is outside 0..100"),
     (["--controller", "lqr-ca", "--worst-cap", "4"], "--worst-cap: 4.0 is outside 0.5..3"),
+    (["--controller", "lqr-ca", "--travel-margin", "1.5"], "--travel-margin: 1.5 is outside 0.5..1"),
     (["--controller", "lqr-ca", "--pitch-hold", "nan"], "--pitch-hold: nan is outside"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):

@@ -91,7 +91,8 @@ def test_the_loss_weight_prices_each_vertical_or_roll_pair_above_the_best_baseli
 
 @pytest.mark.parametrize("name, default, value", [("loss_weight", tuning.LOSS_WEIGHT, 0.25),
                                                    ("pitch_cap", tuning.TARGET_PITCH, 1.13),
-                                                   ("worst_cap", tuning.TARGET_WORST, 1.14)])
+                                                   ("worst_cap", tuning.TARGET_WORST, 1.14),
+                                                   ("travel_margin", 1.0, 0.9)])
 def test_an_objective_option_joins_the_fingerprint_only_when_it_is_not_the_default(name, default, value):
     prob = _problem()
     assert getattr(prob, name) == default
@@ -114,6 +115,25 @@ def test_the_pitch_cap_moves_the_pitch_hinge_and_nothing_else():
     assert capped - at_target == pytest.approx(5 * 0.1)
     others = {k: v for k, v in b_capped["terms"].items() if k != "pitch_worst"}
     assert others == {k: v for k, v in b_target["terms"].items() if k != "pitch_worst"}
+
+
+def test_the_travel_margin_moves_the_bump_stop_penalty_inside_the_gap_and_nothing_else():
+    """Compression 0.065 m of a 0.070 m gap: no penalty at the gap, HARD + 1000 (0.065 - 0.9 x 0.070) with a
+    margin of 0.9; the soft terms are the same; the record of a search with the margin keeps it."""
+    runs = {"road": _metrics([0.6, 0.6, 0.5], 0.5, compression=0.065), "turn": _metrics([0.0, 0.2, 0.0], 0.5)}
+    result = {"design": {"grid_stable": True}, "runs": runs}
+    at_gap, b_gap = tuning.objective(result, REFERENCE, SCEN)
+    inside, b_inside = tuning.objective(result, REFERENCE, SCEN, travel_margin=0.9)
+    assert b_gap["hard"] == {}
+    assert b_inside["hard"] == {"bump_stop:road": pytest.approx(HARD + 1000.0 * (0.065 - 0.9 * 0.07))}
+    assert inside - at_gap == pytest.approx(b_inside["hard"]["bump_stop:road"])
+    assert b_inside["terms"] == b_gap["terms"]
+    prob = _problem()
+    prob.travel_margin = 0.9
+    record = tuning.tune(prob, evaluate=fake_evaluate, budget=6, popsize=6, seed=3, state_file=None, log=None)
+    assert record["travel_margin"] == 0.9 and tuning.artifact_record(record)["travel_margin"] == 0.9
+    assert "travel_margin" not in tuning.tune(_problem(), evaluate=fake_evaluate, budget=6, popsize=6, seed=3,
+                                              state_file=None, log=None)
 
 
 def test_the_worst_cap_moves_the_worst_ratio_hinge_and_nothing_else():

@@ -37,7 +37,7 @@ from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
            "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE",
-           "WORST_CAP_RANGE", "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
+           "WORST_CAP_RANGE", "TRAVEL_MARGIN_RANGE", "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -48,6 +48,7 @@ MAX_POPSIZE = 500
 MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole objective)
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
 WORST_CAP_RANGE = (0.5, 3.0)  # --worst-cap: a W_k vertical / W_e roll ratio to the best baseline
+TRAVEL_MARGIN_RANGE = (0.5, 1.0)  # --travel-margin: a fraction of the bump-stop gap
 MAX_PITCH_HOLD = 100.0  # --pitch-hold: score per unit of pitch ratio above its ceiling
 MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
@@ -147,6 +148,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="W_k vertical / W_e roll ratio to the best baseline above which the objective's worst-ratio "
                         "hinge acts (default 1.15, the T1 bound); the worst ratio of the --start design keeps a "
                         "search from raising it")
+    p.add_argument("--travel-margin", type=float, default=None, metavar="F",
+                   help="fraction of each bump-stop gap at which the objective's bump-stop penalty starts "
+                        "(default 1: at the gap; 0.9 keeps the training car 10 %% inside its stops)")
     p.add_argument("--pitch-hold", type=float, default=None, metavar="W",
                    help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
                         "training case, summed over the cases (default 0: off); the start point runs once more "
@@ -172,7 +176,8 @@ def run_tune(args: argparse.Namespace) -> int:
                     popsize=args.popsize, sigma0=args.sigma0, seed=args.seed, workers=args.workers,
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
                     method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
-                    pitch_hold=args.pitch_hold, worst_cap=args.worst_cap, samples=args.samples)
+                    pitch_hold=args.pitch_hold, worst_cap=args.worst_cap, samples=args.samples,
+                    travel_margin=args.travel_margin)
     return 0
 
 
@@ -242,7 +247,7 @@ def start_pitch_ceilings(problem, evaluate: Callable[[list[dict]], list[dict]]) 
     [result] = evaluate([problem.spec(x0)])
     _, breakdown = tuning.objective(result, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                                     pitch_cap=problem.pitch_cap, case_of=problem.case_of,
-                                    worst_cap=problem.worst_cap)
+                                    worst_cap=problem.worst_cap, travel_margin=problem.travel_margin)
     ceilings = tuning.pitch_ratios(breakdown)
     if not ceilings:
         raise ConfigurationError(f"--pitch-hold: the start point has no pitch ratios to hold (hard failure: "
@@ -262,7 +267,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     workers: int | None = None, scheduler: str | None = None, start: str | Path | None = None,
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
                     pitch_cap: float | None = None, pitch_hold: float | None = None,
-                    worst_cap: float | None = None, samples: int = 1,
+                    worst_cap: float | None = None, samples: int = 1, travel_margin: float | None = None,
                     log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
@@ -309,6 +314,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     samples
         Road samples per random-road training scenario (:func:`controllers.evaluation.road_samples`: its own
         seed, then seed + 1000 i); the objective scores each case by its samples' mean ratios.  Default 1.
+    travel_margin
+        The fraction of each bump-stop gap at which the objective's bump-stop penalty starts (default 1, at the
+        gap); part of the problem's fingerprint when set.
     log
         Receives one line per generation (default: stderr).
 
@@ -349,6 +357,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     for option, value, (lo, hi) in (("--loss-weight", loss_weight, (0.0, MAX_LOSS_WEIGHT)),
                                     ("--pitch-cap", pitch_cap, PITCH_CAP_RANGE),
                                     ("--worst-cap", worst_cap, WORST_CAP_RANGE),
+                                    ("--travel-margin", travel_margin, TRAVEL_MARGIN_RANGE),
                                     ("--pitch-hold", pitch_hold, (0.0, MAX_PITCH_HOLD))):
         if value is not None and not (math.isfinite(value) and lo <= value <= hi):
             raise ConfigurationError(f"{option}: {value} is outside {lo:g}..{hi:g}")
@@ -377,7 +386,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     options = {"model": design_model}
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
-                              case_of=case_of, pitch_hold=pitch_hold or 0.0, worst_cap=worst_cap, **options)
+                              case_of=case_of, pitch_hold=pitch_hold or 0.0, worst_cap=worst_cap,
+                              travel_margin=1.0 if travel_margin is None else travel_margin, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
