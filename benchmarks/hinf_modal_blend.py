@@ -13,7 +13,9 @@ requests (each axle's left-right mean) and the *antisymmetric* part of the shipp
 half-difference) plus the shipped design's ARB requests, each design's damper boost folded into its rows.  The
 composite is one LTI controller (block-diagonal A, stacked B, projected C and D), run by the unchanged
 ``HinfCaController`` with the shipped design's allocation metric and ARB-lag parameters.  It prints the
-comfort_targets tables (shipped against composite) on ``--sets``.  A prototype: no artifact ships from it.
+comfort_targets tables (shipped against composite) on ``--sets``.  A prototype: no artifact ships from it.  The
+composition is ``controllers.hinf.modal_blend`` (``HinfWeights.modal_heave`` makes it a design of its own, tuned by
+``cosim tune --design-model modal-blend``: benchmarks/results/hinf-modal-blend-tuned.md).
 """
 from __future__ import annotations
 
@@ -34,34 +36,8 @@ from comfort_targets import case_sets, check, print_set  # noqa: E402
 
 from controllers import evaluation as ev  # noqa: E402
 from controllers import hinf  # noqa: E402
-from controllers.artifact import DesignArtifact  # noqa: E402
 from controllers.registry import shipped_design  # noqa: E402
 from plant.params import load_params  # noqa: E402
-
-# per-axle projections of the four damper requests (fl, fr, rl, rr): left-right mean and half-difference
-_MEAN = np.kron(np.eye(2), 0.5 * np.array([[1.0, 1.0], [1.0, 1.0]]))
-_DIFF = np.kron(np.eye(2), 0.5 * np.array([[1.0, -1.0], [-1.0, 1.0]]))
-
-
-def modal_blend(heave: DesignArtifact, roll: DesignArtifact) -> DesignArtifact:
-    """One controller: ``heave``'s symmetric damper requests, ``roll``'s antisymmetric ones and its ARBs."""
-    mh, mr = heave.matrices, roll.matrices
-    Ps = np.zeros((6, 6))
-    Pa = np.zeros((6, 6))
-    Ps[:4, :4] = float(heave.info.get("damper_boost", 1.0)) * _MEAN
-    Pa[:4, :4] = float(roll.info.get("damper_boost", 1.0)) * _DIFF
-    Pa[4:, 4:] = np.eye(2)
-    nh, nr = mh["Ak"].shape[0], mr["Ak"].shape[0]
-    A = np.block([[mh["Ak"], np.zeros((nh, nr))], [np.zeros((nr, nh)), mr["Ak"]]])
-    B = np.vstack([mh["Bk"], mr["Bk"]])
-    C = np.hstack([Ps @ mh["Ck"], Pa @ mr["Ck"]])
-    D = Ps @ mh["Dk"] + Pa @ mr["Dk"]
-    matrices = dict(mr)
-    matrices.update({"Ak": A, "Bk": B, "Ck": C, "Dk": D})
-    info = dict(roll.info)
-    info["damper_boost"] = 1.0  # folded into C and D
-    info["modal_blend"] = {"heave": heave.info.get("weights"), "roll": "shipped"}
-    return DesignArtifact(hinf.CONTROLLER_NAME, matrices, info)
 
 
 def _run(task):
@@ -78,7 +54,7 @@ def main() -> None:
     t0 = time.perf_counter()
     roll = shipped_design("hinf-ca", p)
     heave = hinf.design_with(p, json.loads(Path(args.heave).read_text())["best"]["weights"])
-    blend = modal_blend(heave, roll)
+    blend = hinf.modal_blend(heave, roll)
     poles = np.abs(np.linalg.eigvals(blend.matrices["Ak"]))
     print(f"# H-inf + CA, modal blend: heave half of {Path(args.heave).name}, roll half of the shipped design\n")
     print(f"composite order {blend.matrices['Ak'].shape[0]}, controller spectral radius {poles.max():.6f}")

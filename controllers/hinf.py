@@ -66,6 +66,7 @@ Modal blend (issue 11)
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from typing import Sequence
 
 import control
@@ -259,8 +260,8 @@ def _modal_design(params: VehicleParams, sample_time: float, weights: HinfWeight
                   reduce_order: int | None) -> DesignArtifact:
     """:func:`design` of a weight set with ``modal_heave``: the roll half is ``weights`` without it, the heave
     half ``weights`` with its overrides; the two are composed by :func:`modal_blend`."""
-    from dataclasses import replace
-
+    if "modal_heave" in weights.modal_heave:
+        raise ValueError("hinf-ca: modal_heave cannot hold a modal_heave of its own (one blend of two halves)")
     roll_w = replace(weights, modal_heave=None)
     heave_w = weights_with(weights.modal_heave, base=roll_w)
     roll = design(params, sample_time, roll_w, reduce_order)

@@ -444,6 +444,8 @@ def test_modal_heave_design_is_the_blend_of_its_two_syntheses(params):
     assert info["weights"]["modal_heave"] == mh and info["damper_boost"] == 1.0
     assert info["closed_loop_max_real_pole"] < 0
     assert all(r["stable"] for r in robust_stability_grid("hinf-ca", art, params))
+    with pytest.raises(ValueError, match="modal_heave cannot hold a modal_heave"):
+        hinf.design(params, weights=replace(PLAIN_WEIGHTS, modal_heave={"modal_heave": mh}))
 
 
 def test_modal_blend_search_holds_the_roll_half_at_the_shipped_weights():
