@@ -161,7 +161,7 @@ def modal_blend_parts() -> tuple[dict, list[TunedParameter]]:
     w = hinf.WEIGHTS.as_dict()
     mh = {**MODAL_HEAVE_START, "heave_acc_scale": w["heave_acc_scale"], "pitch_acc_scale": w["pitch_acc_scale"],
           "pitch_rate": {"scale": w["pitch_rate"]["scale"]}}
-    if w.get("modal_heave") is None:  # the shipped set is one design: its heave half starts as above
+    if w.get("modal_heave") is None:  # the shipped set is one design: the heave half above, roll weight 20
         w["alloc_roll"] = 20.0
     else:  # the shipped set is a blend already: its own heave half is the start
         mh.update(w["modal_heave"])

@@ -140,9 +140,10 @@ def design(params: VehicleParams, sample_time: float = 1e-3, weights: HinfWeight
     sample_time
         Controller sample time [s].
     weights
-        Weight set (default :data:`WEIGHTS`).
+        Weight set (default :data:`WEIGHTS`); one with ``modal_heave`` is two syntheses composed by
+        :func:`modal_blend`.
     reduce_order
-        Optional balanced-truncation order of the controller (None keeps the full order).
+        Optional balanced-truncation order of the controller (None keeps the full order; each half's, for a blend).
 
     Returns
     -------
