@@ -30,7 +30,9 @@ second such set (controllers.evaluation.HOLDOUT2_VARIANTS), once the first had j
 (controllers.evaluation.HOLDOUT3_VARIANTS), once the second had judged one lineage twice
 (benchmarks/results/lqr-polish-continued.md); ``holdout4`` and ``holdout4-heavy``, a fourth
 (controllers.evaluation.HOLDOUT4_VARIANTS), once the third had judged two lineages
-(benchmarks/results/hinf-modal-blend-tuned.md).  ``--samples K`` judges each random-road
+(benchmarks/results/hinf-modal-blend-tuned.md); ``holdout5`` and ``holdout5-heavy``, a fifth
+(controllers.evaluation.HOLDOUT5_VARIANTS), once the fourth had judged the H-inf + CA modal blend
+(benchmarks/results/hinf-modal-blend-travel.md).  ``--samples K`` judges each random-road
 case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
@@ -43,6 +45,7 @@ import argparse
 import json
 import sys
 import time
+from functools import partial
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -62,14 +65,16 @@ CASE_SETS = {
     "training": (lambda: list(ev.TRAINING_SCENARIOS), False),
     "validation": (ev.validation_scenarios, False),
     "heavy": (lambda: list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios(), True),
-    "holdout": (ev.holdout_scenarios, False),
-    "holdout-heavy": (ev.holdout_scenarios, True),
-    "holdout2": (ev.holdout2_scenarios, False),
-    "holdout2-heavy": (ev.holdout2_scenarios, True),
-    "holdout3": (ev.holdout3_scenarios, False),
-    "holdout3-heavy": (ev.holdout3_scenarios, True),
-    "holdout4": (ev.holdout4_scenarios, False),
-    "holdout4-heavy": (ev.holdout4_scenarios, True),
+    "holdout": (partial(ev.holdout_scenarios, 1), False),
+    "holdout-heavy": (partial(ev.holdout_scenarios, 1), True),
+    "holdout2": (partial(ev.holdout_scenarios, 2), False),
+    "holdout2-heavy": (partial(ev.holdout_scenarios, 2), True),
+    "holdout3": (partial(ev.holdout_scenarios, 3), False),
+    "holdout3-heavy": (partial(ev.holdout_scenarios, 3), True),
+    "holdout4": (partial(ev.holdout_scenarios, 4), False),
+    "holdout4-heavy": (partial(ev.holdout_scenarios, 4), True),
+    "holdout5": (partial(ev.holdout_scenarios, 5), False),
+    "holdout5-heavy": (partial(ev.holdout_scenarios, 5), True),
 }
 
 

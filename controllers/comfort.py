@@ -202,7 +202,7 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
             loss_weight: float | None = None, pitch_cap: float | None = None,
             case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, worst_cap: float | None = None,
-            travel_margin: float = 1.0,
+            travel_margin: float = 1.0, travel_margin_on: str = "all",
             **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
@@ -212,7 +212,9 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
     scenarios hold several per case (:func:`controllers.evaluation.road_samples`); ``pitch_hold`` prices each
     pitch ratio's rise above its ceiling (the ceilings, the start point's pitch ratios, are set once that point
     has run: :func:`controllers.tuning.pitch_ratios`); ``worst_cap`` is the W_k / W_e roll ratio above which the
-    worst-ratio hinge acts (default :data:`controllers.tuning.TARGET_WORST`); ``options`` go to the
+    worst-ratio hinge acts (default :data:`controllers.tuning.TARGET_WORST`); ``travel_margin`` is the fraction
+    of the bump-stop gap at which the bump-stop penalty starts, on every scenario or (``travel_margin_on=
+    "roads"``) on the random roads only; ``options`` go to the
     controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
     """
     from .tuning import LOSS_WEIGHT, TARGET_PITCH, TARGET_WORST, TuningProblem
@@ -223,7 +225,7 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
                          TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of,
                          pitch_hold=float(pitch_hold),
                          worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap),
-                         travel_margin=float(travel_margin))
+                         travel_margin=float(travel_margin), travel_margin_on=travel_margin_on)
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts", "modal_blend_parts"]

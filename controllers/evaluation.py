@@ -204,6 +204,25 @@ HOLDOUT4_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold4-turn-180-65", {"speed_kmh": 65.0, "duration_s": 26.0}),
     ("turn-180-steer", "hold4-turn-180-steer-65", {"speed_kmh": 65.0, "duration_s": 26.0}),
 )
+#: the fifth hold-out set (issue 11): added when the fourth had judged one lineage (the H-inf + CA modal blend), so
+#: that the blend's next search is judged on cases no run has seen.  New seeds (71-79) and (case, speed) pairs no
+#: other set has; each lineage from then on is tested on these once (benchmarks/results/hinf-modal-blend-travel.md).
+#: Fixed before any run on them.
+HOLDOUT5_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold5-iso8608-a-95-s71", {"speed_kmh": 95.0, "seed": 71}),
+    ("iso8608-a-100", "hold5-iso8608-a-65-s72", {"speed_kmh": 65.0, "seed": 72}),
+    ("iso8608-b-80", "hold5-iso8608-b-85-s73", {"speed_kmh": 85.0, "seed": 73}),
+    ("iso8608-b-80", "hold5-iso8608-b-55-s74", {"speed_kmh": 55.0, "seed": 74}),
+    ("iso8608-c-60", "hold5-iso8608-c-75-s75", {"speed_kmh": 75.0, "seed": 75}),
+    ("iso8608-c-60", "hold5-iso8608-c-35-s76", {"speed_kmh": 35.0, "seed": 76}),
+    ("iso8608-d-40", "hold5-iso8608-d-42-s77", {"speed_kmh": 42.0, "seed": 77}),
+    ("iso8608-d-40", "hold5-iso8608-d-32-s78", {"speed_kmh": 32.0, "seed": 78}),
+    ("iso8608-e-20", "hold5-iso8608-e-24-s79", {"speed_kmh": 24.0, "seed": 79}),
+    ("ramp", "hold5-ramp-42", {"speed_kmh": 42.0}),
+    ("two-bumps", "hold5-two-bumps-38", {"speed_kmh": 38.0}),
+    ("turn-180", "hold5-turn-180-85", {"speed_kmh": 85.0, "duration_s": 21.0}),
+    ("turn-180-steer", "hold5-turn-180-steer-85", {"speed_kmh": 85.0, "duration_s": 21.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -213,24 +232,22 @@ def validation_scenarios() -> list[dict]:
     return [variant(base, name, **kw) for base, name, kw in VALIDATION_VARIANTS]
 
 
-def holdout_scenarios() -> list[dict]:
-    """The generated hold-out scenarios (nominal car; :data:`HOLDOUT_VARIANTS`)."""
-    return [variant(base, name, role="hold-out", **kw) for base, name, kw in HOLDOUT_VARIANTS]
+#: the hold-out sets in the order they were added: (the role their scenarios' descriptions name, their variants)
+HOLDOUT_SETS: tuple[tuple[str, tuple[tuple[str, str, dict], ...]], ...] = (
+    ("hold-out", HOLDOUT_VARIANTS),
+    ("second hold-out", HOLDOUT2_VARIANTS),
+    ("third hold-out", HOLDOUT3_VARIANTS),
+    ("fourth hold-out", HOLDOUT4_VARIANTS),
+    ("fifth hold-out", HOLDOUT5_VARIANTS),
+)
 
 
-def holdout2_scenarios() -> list[dict]:
-    """The generated second hold-out scenarios (nominal car; :data:`HOLDOUT2_VARIANTS`)."""
-    return [variant(base, name, role="second hold-out", **kw) for base, name, kw in HOLDOUT2_VARIANTS]
-
-
-def holdout3_scenarios() -> list[dict]:
-    """The generated third hold-out scenarios (nominal car; :data:`HOLDOUT3_VARIANTS`)."""
-    return [variant(base, name, role="third hold-out", **kw) for base, name, kw in HOLDOUT3_VARIANTS]
-
-
-def holdout4_scenarios() -> list[dict]:
-    """The generated fourth hold-out scenarios (nominal car; :data:`HOLDOUT4_VARIANTS`)."""
-    return [variant(base, name, role="fourth hold-out", **kw) for base, name, kw in HOLDOUT4_VARIANTS]
+def holdout_scenarios(number: int = 1) -> list[dict]:
+    """The generated scenarios of hold-out set ``number`` (1 = the first added; nominal car; :data:`HOLDOUT_SETS`)."""
+    if not 1 <= number <= len(HOLDOUT_SETS):
+        raise ValueError(f"hold-out set {number}: there are sets 1 to {len(HOLDOUT_SETS)}")
+    role, variants = HOLDOUT_SETS[number - 1]
+    return [variant(base, name, role=role, **kw) for base, name, kw in variants]
 
 
 def heavy_car() -> dict:

@@ -41,7 +41,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Collection, Sequence
 
 import numpy as np
 
@@ -85,7 +85,8 @@ def artifact_record(record: dict) -> dict:
         out["loss_weight"] = record["loss_weight"]
     if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
         out["pitch_cap"] = record["pitch_cap"]
-    for key in ("worst_cap", "travel_margin", "pitch_hold", "pitch_ceilings"):  # only where a search set them
+    # only where a search set them
+    for key in ("worst_cap", "travel_margin", "travel_margin_on", "pitch_hold", "pitch_ceilings"):
         if key in record:
             out[key] = record[key]
     if "design_model" in record:  # records written before the field do not name their design model
@@ -192,7 +193,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
               loss_weight: float = LOSS_WEIGHT, pitch_cap: float = TARGET_PITCH,
               case_of: dict[str, str] | None = None, pitch_hold: float = 0.0,
               pitch_ceilings: dict[str, float] | None = None,
-              worst_cap: float = TARGET_WORST, travel_margin: float = 1.0) -> tuple[float, dict]:
+              worst_cap: float = TARGET_WORST, travel_margin: float = 1.0,
+              margin_scenarios: Collection[str] | None = None) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
@@ -236,6 +238,9 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         The fraction of each bump-stop gap at which the bump-stop penalty starts (default 1: at the gap).  Below
         1 the training car keeps that margin inside its stops, so a car with a few per cent more travel (the
         heavier validation car) stays off them (benchmarks/results/hinf-modal-blend-tuned.md).
+    margin_scenarios
+        The scenarios (by name) whose bump-stop penalty starts at ``travel_margin``; the others' starts at the
+        gap.  Default None: every scenario (:attr:`TuningProblem.travel_margin_on` chooses the random roads).
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -253,8 +258,9 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         ex = m["extra"]
         if ex["command_violations"]:
             hard[f"commands:{s}"] = HARD + ex["command_violations"] / 1000.0
-        over = max(ex["max_compression_m"] - travel_margin * ex["bump_gap_compression_m"],
-                   ex["max_rebound_m"] - travel_margin * ex["bump_gap_rebound_m"])
+        f = travel_margin if margin_scenarios is None or s in margin_scenarios else 1.0
+        over = max(ex["max_compression_m"] - f * ex["bump_gap_compression_m"],
+                   ex["max_rebound_m"] - f * ex["bump_gap_rebound_m"])
         if over > 0:
             hard[f"bump_stop:{s}"] = HARD + 1000.0 * over
         h = m.get("handling")
@@ -340,6 +346,9 @@ class TuningProblem:
     pitch_ceilings: dict[str, float] | None = None
     worst_cap: float = TARGET_WORST  # the W_k vertical / W_e roll ratio above which the worst-ratio hinge acts
     travel_margin: float = 1.0  # the fraction of each bump-stop gap at which the bump-stop penalty starts
+    #: where ``travel_margin`` applies: ``"all"`` training scenarios, or ``"roads"``, the random (ISO 8608) roads
+    #: only (a deterministic bump the design must ride at its gap keeps the penalty at the gap)
+    travel_margin_on: str = "all"
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -361,9 +370,21 @@ class TuningProblem:
             payload["worst_cap"] = self.worst_cap
         if self.travel_margin != 1.0:
             payload["travel_margin"] = self.travel_margin
+        if self.travel_margin_on != "all":
+            payload["travel_margin_on"] = self.travel_margin_on
         if self.pitch_hold > 0.0:  # the ceilings follow from the problem and its start point
             payload["pitch_hold"] = self.pitch_hold
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+    def margin_scenarios(self) -> frozenset[str] | None:
+        """The scenario names ``travel_margin`` applies to (:func:`objective`'s ``margin_scenarios``); None: all."""
+        if self.travel_margin_on == "all":
+            return None
+        if self.travel_margin_on != "roads":
+            raise ValueError(f"travel_margin_on: {self.travel_margin_on!r} is not 'all' or 'roads'")
+        from .evaluation import scenario_name, scenario_of
+
+        return frozenset(scenario_name(s) for s in self.scenarios if scenario_of(s).road.random is not None)
 
 
 def _normalise(problem: TuningProblem):
@@ -458,6 +479,7 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             **({"case_of": dict(problem.case_of)} if problem.case_of else {}),
             **({"worst_cap": problem.worst_cap} if problem.worst_cap != TARGET_WORST else {}),
             **({"travel_margin": problem.travel_margin} if problem.travel_margin != 1.0 else {}),
+            **({"travel_margin_on": problem.travel_margin_on} if problem.travel_margin_on != "all" else {}),
             **({"pitch_hold": problem.pitch_hold, "pitch_ceilings": dict(problem.pitch_ceilings or {})}
                if problem.pitch_hold > 0.0 else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
@@ -473,10 +495,12 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     """
     gen = record["generations"] + 1
     results = evaluate([problem.spec(x) for x in X])
+    margin_scenarios = problem.margin_scenarios()
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                         pitch_cap=problem.pitch_cap, case_of=problem.case_of, pitch_hold=problem.pitch_hold,
                         pitch_ceilings=problem.pitch_ceilings, worst_cap=problem.worst_cap,
-                        travel_margin=problem.travel_margin) for r in results]
+                        travel_margin=problem.travel_margin, margin_scenarios=margin_scenarios)
+              for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
                                      "breakdown": b, "design": r.get("design", {}),

@@ -47,27 +47,29 @@ def _seen(entries, variants) -> tuple[set, set]:
     return seeds, cases
 
 
-#: the hold-out sets in the order they were added: (variant table, builder, name prefix, description role)
-HOLDOUT_SETS = [
-    ("HOLDOUT_VARIANTS", "holdout_scenarios", "hold-", "[hold-out variant of"),
-    ("HOLDOUT2_VARIANTS", "holdout2_scenarios", "hold2-", "[second hold-out variant of"),
-    ("HOLDOUT3_VARIANTS", "holdout3_scenarios", "hold3-", "[third hold-out variant of"),
-    ("HOLDOUT4_VARIANTS", "holdout4_scenarios", "hold4-", "[fourth hold-out variant of"),
-]
+#: the hold-out sets in the order they were added: (set number, name prefix, description role)
+HOLDOUT_SETS = [(1, "hold-", "[hold-out variant of"), (2, "hold2-", "[second hold-out variant of"),
+                (3, "hold3-", "[third hold-out variant of"), (4, "hold4-", "[fourth hold-out variant of"),
+                (5, "hold5-", "[fifth hold-out variant of")]
 
 
-@pytest.mark.parametrize("table, build, prefix, role", HOLDOUT_SETS)
-def test_holdout_scenarios_are_new_cases_and_outlast_their_run(table, build, prefix, role):
+def test_every_holdout_set_is_checked():
+    assert len(HOLDOUT_SETS) == len(ev.HOLDOUT_SETS)
+    with pytest.raises(ValueError, match="hold-out set 6: there are sets 1 to 5"):
+        ev.holdout_scenarios(6)
+
+
+@pytest.mark.parametrize("number, prefix, role", HOLDOUT_SETS)
+def test_holdout_scenarios_are_new_cases_and_outlast_their_run(number, prefix, role):
     """Each hold-out set shares no road seed and no (base, speed) case with training, validation or the sets
     before it."""
-    before = HOLDOUT_SETS[:[t for t, *_ in HOLDOUT_SETS].index(table)]
-    earlier = [(getattr(ev, t), getattr(ev, b)()) for t, b, *_ in before]
+    earlier = [(ev.HOLDOUT_SETS[k - 1][1], ev.holdout_scenarios(k)) for k in range(1, number)]
     seen_seeds, seen_cases = _seen(list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios()
                                    + [e for _, entries in earlier for e in entries],
                                    [ev.VALIDATION_VARIANTS] + [t for t, _ in earlier])
     seen_cases |= {(name, ev.scenario_of(name).speed_m_s * 3.6) for name in ev.TRAINING_SCENARIOS}
-    variants = getattr(ev, table)
-    hold = getattr(ev, build)()
+    variants = ev.HOLDOUT_SETS[number - 1][1]
+    hold = ev.holdout_scenarios(number)
     assert len({h["name"] for h in hold}) == len(hold) == len(variants)
     for (base, name, kw), h in zip(variants, hold):
         sc = ev.scenario_of(h)

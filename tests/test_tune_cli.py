@@ -217,6 +217,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--pitch-hold", "-1"], "--pitch-hold: -1.0 is outside 0..100"),
     (["--controller", "lqr-ca", "--worst-cap", "4"], "--worst-cap: 4.0 is outside 0.5..3"),
     (["--controller", "lqr-ca", "--travel-margin", "1.5"], "--travel-margin: 1.5 is outside 0.5..1"),
+    (["--controller", "lqr-ca", "--travel-margin-on", "roads"], "--travel-margin-on: it needs --travel-margin F"),
+    (["--controller", "lqr-ca", "--travel-margin", "0.9", "--travel-margin-on", "bumps"], "--travel-margin-on"),
     (["--controller", "lqr-ca", "--pitch-hold", "nan"], "--pitch-hold: nan is outside"),
 ])
 def test_bad_tune_options_give_one_line_and_write_nothing(tmp_path, args, words):

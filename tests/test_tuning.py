@@ -136,6 +136,36 @@ def test_the_travel_margin_moves_the_bump_stop_penalty_inside_the_gap_and_nothin
                                               state_file=None, log=None)
 
 
+def test_a_margin_on_the_roads_leaves_the_other_scenarios_at_their_gap():
+    """margin_scenarios: the margin moves only the named scenarios' penalty; a problem with travel_margin_on
+    "roads" names its random-road scenarios (road samples included), and the choice joins the fingerprint and
+    the record only when set."""
+    runs = {"road": _metrics([0.6, 0.6, 0.5], 0.5, compression=0.065),
+            "turn": _metrics([0.0, 0.2, 0.0], 0.5, compression=0.065)}
+    result = {"design": {"grid_stable": True}, "runs": runs}
+    _, b_all = tuning.objective(result, REFERENCE, SCEN, travel_margin=0.9)
+    _, b_road = tuning.objective(result, REFERENCE, SCEN, travel_margin=0.9, margin_scenarios={"road"})
+    assert set(b_all["hard"]) == {"bump_stop:road", "bump_stop:turn"}
+    assert b_road["hard"] == {"bump_stop:road": b_all["hard"]["bump_stop:road"]}
+    from controllers.evaluation import road_samples
+
+    entries, case_of = road_samples(["iso8608-c-60", "two-bumps", "turn-180"], 2)
+    prob = TuningProblem("demo", {"a": 1.0}, [TunedParameter("a", ("a",), -1.0, 1.0, 0.0)], entries, REFERENCE,
+                         case_of=case_of, travel_margin=0.9)
+    assert prob.margin_scenarios() is None
+    everywhere = prob.fingerprint()
+    prob.travel_margin_on = "roads"
+    assert prob.margin_scenarios() == {"iso8608-c-60", "iso8608-c-60~1"}
+    assert prob.fingerprint() != everywhere
+    prob.travel_margin_on = "bumps"
+    with pytest.raises(ValueError, match="'bumps' is not 'all' or 'roads'"):
+        prob.margin_scenarios()
+    prob.travel_margin_on = "roads"
+    record = tuning.new_record(prob, 6)
+    assert record["travel_margin_on"] == "roads" and tuning.artifact_record(record)["travel_margin_on"] == "roads"
+    assert "travel_margin_on" not in tuning.new_record(_problem(), 6)
+
+
 def test_the_worst_cap_moves_the_worst_ratio_hinge_and_nothing_else():
     """Road roll 0.6 / Skyhook's 0.5 = 1.2: 5 x (1.2 - 1.15) at the T1 bound, 5 x (1.2 - 1.1) at a cap of 1.1."""
     result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),

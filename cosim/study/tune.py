@@ -49,6 +49,7 @@ MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
 WORST_CAP_RANGE = (0.5, 3.0)  # --worst-cap: a W_k vertical / W_e roll ratio to the best baseline
 TRAVEL_MARGIN_RANGE = (0.5, 1.0)  # --travel-margin: a fraction of the bump-stop gap
+TRAVEL_MARGIN_ON = ("all", "roads")  # --travel-margin-on: the training scenarios the margin applies to
 MAX_PITCH_HOLD = 100.0  # --pitch-hold: score per unit of pitch ratio above its ceiling
 MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
 #: the search methods: CMA-ES (controllers.tuning.tune) and compass search (controllers.compass.compass_search)
@@ -151,6 +152,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--travel-margin", type=float, default=None, metavar="F",
                    help="fraction of each bump-stop gap at which the objective's bump-stop penalty starts "
                         "(default 1: at the gap; 0.9 keeps the training car 10 %% inside its stops)")
+    p.add_argument("--travel-margin-on", choices=TRAVEL_MARGIN_ON, default="all",
+                   help="where --travel-margin applies: every training scenario (all, the default) or the random "
+                        "ISO 8608 roads only (roads: a deterministic bump keeps its penalty at the gap)")
     p.add_argument("--pitch-hold", type=float, default=None, metavar="W",
                    help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
                         "training case, summed over the cases (default 0: off); the start point runs once more "
@@ -177,7 +181,7 @@ def run_tune(args: argparse.Namespace) -> int:
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
                     method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
                     pitch_hold=args.pitch_hold, worst_cap=args.worst_cap, samples=args.samples,
-                    travel_margin=args.travel_margin)
+                    travel_margin=args.travel_margin, travel_margin_on=args.travel_margin_on)
     return 0
 
 
@@ -268,7 +272,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
                     pitch_cap: float | None = None, pitch_hold: float | None = None,
                     worst_cap: float | None = None, samples: int = 1, travel_margin: float | None = None,
-                    log: Callable[[str], None] | None = None) -> dict:
+                    travel_margin_on: str = "all", log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -317,6 +321,9 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     travel_margin
         The fraction of each bump-stop gap at which the objective's bump-stop penalty starts (default 1, at the
         gap); part of the problem's fingerprint when set.
+    travel_margin_on
+        Where ``travel_margin`` applies: ``"all"`` training scenarios (default) or ``"roads"``, the random roads
+        only; part of the problem's fingerprint when not ``"all"``.
     log
         Receives one line per generation (default: stderr).
 
@@ -361,6 +368,11 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                                     ("--pitch-hold", pitch_hold, (0.0, MAX_PITCH_HOLD))):
         if value is not None and not (math.isfinite(value) and lo <= value <= hi):
             raise ConfigurationError(f"{option}: {value} is outside {lo:g}..{hi:g}")
+    if travel_margin_on not in TRAVEL_MARGIN_ON:
+        raise ConfigurationError(f"--travel-margin-on: {travel_margin_on!r} is not one of "
+                                 f"{', '.join(TRAVEL_MARGIN_ON)}")
+    if travel_margin_on != "all" and travel_margin is None:
+        raise ConfigurationError("--travel-margin-on: it needs --travel-margin F")
     if not 1 <= samples <= MAX_SAMPLES:
         raise ConfigurationError(f"--samples: {samples} is outside 1..{MAX_SAMPLES}")
     entries = training_scenarios(scenarios)
@@ -387,7 +399,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     # the reference joins below (not fingerprinted)
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
                               case_of=case_of, pitch_hold=pitch_hold or 0.0, worst_cap=worst_cap,
-                              travel_margin=1.0 if travel_margin is None else travel_margin, **options)
+                              travel_margin=1.0 if travel_margin is None else travel_margin,
+                              travel_margin_on=travel_margin_on, **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
