@@ -202,8 +202,8 @@ PROBLEMS = {"lqr-ca": lqr_problem_parts, "hinf-ca": hinf_problem_parts}
 def problem(controller: str, reference: dict, scenarios, car: dict | None = None, *,
             loss_weight: float | None = None, pitch_cap: float | None = None,
             case_of: dict[str, str] | None = None, pitch_hold: float = 0.0, worst_cap: float | None = None,
-            travel_margin: float = 1.0, travel_margin_on: str = "all",
-            **options):
+            travel_margin: float = 1.0, travel_margin_on: str = "all", roll_hold: float = 0.0,
+            hold_at: str = "start", **options):
     """The :class:`TuningProblem` of a controller with the given reference and training scenarios.
 
     ``loss_weight`` is the objective's score per vertical/roll pair above the best baseline (default
@@ -214,7 +214,8 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
     has run: :func:`controllers.tuning.pitch_ratios`); ``worst_cap`` is the W_k / W_e roll ratio above which the
     worst-ratio hinge acts (default :data:`controllers.tuning.TARGET_WORST`); ``travel_margin`` is the fraction
     of the bump-stop gap at which the bump-stop penalty starts, on every scenario or (``travel_margin_on=
-    "roads"``) on the random roads only; ``options`` go to the
+    "roads"``) on the random roads only; ``roll_hold`` prices each W_e roll ratio's rise above its ceiling, and
+    ``hold_at`` says whose ratios the ceilings are (``"start"`` or ``"shipped"``); ``options`` go to the
     controller's problem parts (``model=``, one of :data:`DESIGN_MODELS`).
     """
     from .tuning import LOSS_WEIGHT, TARGET_PITCH, TARGET_WORST, TuningProblem
@@ -225,7 +226,8 @@ def problem(controller: str, reference: dict, scenarios, car: dict | None = None
                          TARGET_PITCH if pitch_cap is None else float(pitch_cap), case_of,
                          pitch_hold=float(pitch_hold),
                          worst_cap=TARGET_WORST if worst_cap is None else float(worst_cap),
-                         travel_margin=float(travel_margin), travel_margin_on=travel_margin_on)
+                         travel_margin=float(travel_margin), travel_margin_on=travel_margin_on,
+                         roll_hold=float(roll_hold), hold_at=hold_at)
 
 
 __all__ = ["PROBLEMS", "DESIGN_MODELS", "problem", "lqr_problem_parts", "hinf_problem_parts", "modal_blend_parts"]

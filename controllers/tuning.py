@@ -86,7 +86,8 @@ def artifact_record(record: dict) -> dict:
     if "pitch_cap" in record:  # records before the option was added were all scored with TARGET_PITCH
         out["pitch_cap"] = record["pitch_cap"]
     # only where a search set them
-    for key in ("worst_cap", "travel_margin", "travel_margin_on", "pitch_hold", "pitch_ceilings"):
+    for key in ("worst_cap", "travel_margin", "travel_margin_on", "pitch_hold", "pitch_ceilings", "roll_hold",
+                "roll_ceilings", "hold_at"):
         if key in record:
             out[key] = record[key]
     if "design_model" in record:  # records written before the field do not name their design model
@@ -194,7 +195,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
               case_of: dict[str, str] | None = None, pitch_hold: float = 0.0,
               pitch_ceilings: dict[str, float] | None = None,
               worst_cap: float = TARGET_WORST, travel_margin: float = 1.0,
-              margin_scenarios: Collection[str] | None = None) -> tuple[float, dict]:
+              margin_scenarios: Collection[str] | None = None, roll_hold: float = 0.0,
+              roll_ceilings: dict[str, float] | None = None) -> tuple[float, dict]:
     """Score of one evaluated candidate (smaller is better) and its breakdown.
 
     Soft part (the issue-11 targets as a smooth surrogate; r = value / best baseline over excited pairs):
@@ -202,7 +204,8 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     + 5 max(0, max r - ``worst_cap``) (vertical, roll) + 5 max(0, max r - ``pitch_cap``) (pitch)
     + 5 sum max(0, value/passive - 1) (vertical, roll: never worse than passive) + ``loss_weight`` per
     vertical/roll pair above 1 + 5 sum max(0, roll RMS / passive - 1) (the thesis's roll objective)
-    [+ ``pitch_hold`` sum max(0, r - ceiling) over the pitch pairs with a ceiling].  Hard part: see the module
+    [+ ``pitch_hold`` sum max(0, r - ceiling) over the pitch pairs with a ceiling] [+ ``roll_hold`` the same over
+    the W_e roll pairs].  Hard part: see the module
     docstring.
 
     Parameters
@@ -241,6 +244,11 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     margin_scenarios
         The scenarios (by name) whose bump-stop penalty starts at ``travel_margin``; the others' starts at the
         gap.  Default None: every scenario (:attr:`TuningProblem.travel_margin_on` chooses the random roads).
+    roll_hold
+        Score per unit of W_e roll ratio above its ceiling, summed over the roll pairs (default 0: off): as
+        ``pitch_hold``, for the roll a search must not give away.
+    roll_ceilings
+        ``"scenario|metric"`` -> ceiling ratio of the roll pairs held (:func:`held_ratios` of the design held).
     """
     scenarios = [s if isinstance(s, str) else s["name"] for s in scenarios]  # runs are keyed by name
     design = result.get("design", {})
@@ -292,6 +300,10 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
         terms["pitch_rise"] = pitch_hold * float(sum(
             max(0.0, p["ratio"] - pitch_ceilings[key]) for p in pitch
             if (key := f"{p['scenario']}|{p['metric']}") in pitch_ceilings))
+    if roll_hold > 0.0 and roll_ceilings:
+        terms["roll_rise"] = roll_hold * float(sum(
+            max(0.0, p["ratio"] - roll_ceilings[key]) for p in vr
+            if (key := f"{p['scenario']}|{p['metric']}") in roll_ceilings))
     score = float(sum(terms.values()) + sum(hard.values()))
     breakdown = {"terms": terms, "hard": hard,
                  "wins": int(np.count_nonzero(r_vr <= 1.0)), "pairs": int(r_vr.size),
@@ -300,10 +312,16 @@ def objective(result: dict, reference: dict, scenarios: Sequence[str], *,
     return score, breakdown
 
 
+def held_ratios(breakdown: dict, metric: str) -> dict[str, float]:
+    """The ``metric`` ratios of a scored candidate's ``breakdown`` (``"scenario|metric"`` -> ratio): the ceilings
+    of a search that holds that metric where the held design has it (:func:`objective`'s ``pitch_ceilings`` and
+    ``roll_ceilings``)."""
+    return {k: float(v) for k, v in breakdown.get("ratios", {}).items() if k.endswith(f"|{metric}")}
+
+
 def pitch_ratios(breakdown: dict) -> dict[str, float]:
-    """The W_e pitch ratios of a scored candidate's ``breakdown`` (``"scenario|metric"`` -> ratio): the ceilings
-    of a search that holds the pitch of its start point (:func:`objective`'s ``pitch_ceilings``)."""
-    return {k: float(v) for k, v in breakdown.get("ratios", {}).items() if k.endswith(f"|{PITCH}")}
+    """:func:`held_ratios` of the W_e pitch pairs."""
+    return held_ratios(breakdown, PITCH)
 
 
 def rescore(score: float, breakdown: dict, loss_weight: float) -> float:
@@ -349,6 +367,12 @@ class TuningProblem:
     #: where ``travel_margin`` applies: ``"all"`` training scenarios, or ``"roads"``, the random (ISO 8608) roads
     #: only (a deterministic bump the design must ride at its gap keeps the penalty at the gap)
     travel_margin_on: str = "all"
+    #: score per unit rise of a W_e roll ratio above its ceiling (:func:`objective`); 0: off
+    roll_hold: float = 0.0
+    #: ``"scenario|metric"`` -> the roll ratio held (:func:`held_ratios` of the design held)
+    roll_ceilings: dict[str, float] | None = None
+    #: whose ratios the holds keep: ``"start"``, the search's start point, or ``"shipped"``, the shipped design
+    hold_at: str = "start"
 
     def spec(self, x: Sequence[float]) -> dict:
         """The candidate spec of the point x (what ``evaluate`` receives)."""
@@ -374,6 +398,10 @@ class TuningProblem:
             payload["travel_margin_on"] = self.travel_margin_on
         if self.pitch_hold > 0.0:  # the ceilings follow from the problem and its start point
             payload["pitch_hold"] = self.pitch_hold
+        if self.roll_hold > 0.0:
+            payload["roll_hold"] = self.roll_hold
+        if self.hold_at != "start":
+            payload["hold_at"] = self.hold_at
         return hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
     def margin_scenarios(self) -> frozenset[str] | None:
@@ -482,6 +510,9 @@ def new_record(problem: TuningProblem, budget: int, **fields: Any) -> dict:
             **({"travel_margin_on": problem.travel_margin_on} if problem.travel_margin_on != "all" else {}),
             **({"pitch_hold": problem.pitch_hold, "pitch_ceilings": dict(problem.pitch_ceilings or {})}
                if problem.pitch_hold > 0.0 else {}),
+            **({"roll_hold": problem.roll_hold, "roll_ceilings": dict(problem.roll_ceilings or {})}
+               if problem.roll_hold > 0.0 else {}),
+            **({"hold_at": problem.hold_at} if problem.hold_at != "start" else {}),
             "base_weights": _jsonable(problem.base_weights), "best": None,
             "history": [], "candidates": [], "wall_time_s": 0.0}
 
@@ -499,7 +530,8 @@ def evaluate_generation(problem: TuningProblem, X: Sequence[np.ndarray], evaluat
     scored = [objective(r, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                         pitch_cap=problem.pitch_cap, case_of=problem.case_of, pitch_hold=problem.pitch_hold,
                         pitch_ceilings=problem.pitch_ceilings, worst_cap=problem.worst_cap,
-                        travel_margin=problem.travel_margin, margin_scenarios=margin_scenarios)
+                        travel_margin=problem.travel_margin, margin_scenarios=margin_scenarios,
+                        roll_hold=problem.roll_hold, roll_ceilings=problem.roll_ceilings)
               for r in results]
     for x, (s, b), r in zip(X, scored, results):
         record["candidates"].append({"generation": gen, "x": [float(v) for v in x], "score": s,
@@ -613,6 +645,6 @@ def plot_convergence(record: dict, path: str | Path, title: str | None = None) -
 
 
 __all__ = ["TunedParameter", "TuningProblem", "apply", "pair_ratios", "mean_over_samples", "objective",
-           "pitch_ratios", "rescore", "tune", "summary",
+           "pitch_ratios", "held_ratios", "rescore", "tune", "summary",
            "plot_convergence", "load_tuned", "record_digest", "artifact_record", "TUNED_DIR", "ISO_KEYS",
            "BASELINES"]

@@ -68,7 +68,6 @@ def test_tune_samples_scores_each_random_road_by_the_mean_of_its_samples(tmp_pat
     best = json.loads((out / STATE_NAME).read_text())["record"]["candidates"]
     cand = next(c for c in best if c["x"] == record["best"]["x"])
     ref = json.loads(next(out.glob("reference-*.json")).read_text())
-    ref = ref.get("reference", ref)
     roll = "roll_acc_we_rad_s2"
 
     def ratio(sample):
@@ -164,6 +163,32 @@ def test_tune_compass_polls_around_the_warm_start_and_writes_its_record(tmp_path
         assert b["terms"]["pitch_rise"] == pytest.approx(3.0 * rise, abs=1e-12)
 
 
+def test_the_roll_hold_at_the_shipped_design_keeps_its_ratios_as_ceilings(tmp_path):
+    """--roll-hold W --hold-at shipped: the shipped design runs once on the training cases; its W_e roll ratios
+    are the ceilings (the same ratio an independent run of it gives), and every score pays W per unit above."""
+    from controllers import evaluation as ev
+    from controllers import tuning
+
+    out = tmp_path / "held"
+    done = _tune(out, "--controller", "lqr-ca", "--scenario", "two-bumps", "--budget", "2", "--popsize", "2",
+                 "--workers", "1", "--roll-hold", "2", "--hold-at", "shipped")
+    assert done.returncode == 0, done.stderr
+    assert "roll held at the shipped design's ratios: two-bumps" in done.stderr
+    record = json.loads((out / RECORD_NAME).read_text())
+    assert record["roll_hold"] == 2.0 and record["hold_at"] == "shipped" and "pitch_ceilings" not in record
+    [ref_file] = out.glob("reference-*.json")
+    ref = json.loads(ref_file.read_text())
+    shipped = ev.evaluate_spec({"controller": "lqr-ca", "weights": None, "scenarios": ["two-bumps"], "params": {},
+                                "grid": False})
+    ratio = shipped["runs"]["two-bumps"]["iso2631"][tuning.ROLL] / ev.best_baseline(ref, "two-bumps",
+                                                                                      tuning.ROLL)[1]
+    assert record["roll_ceilings"] == {"two-bumps|" + tuning.ROLL: pytest.approx(ratio, rel=1e-9)}
+    for c in json.loads((out / STATE_NAME).read_text())["record"]["candidates"]:
+        b = c["breakdown"]
+        rise = sum(max(0.0, r - record["roll_ceilings"][k]) for k, r in tuning.held_ratios(b, tuning.ROLL).items())
+        assert b["terms"]["roll_rise"] == pytest.approx(2.0 * rise, abs=1e-12)
+
+
 def test_tune_refuses_the_state_of_another_problem_before_running_anything(tmp_path):
     tuned = tmp_path / "other"
     tuned.mkdir()
@@ -218,6 +243,8 @@ def test_tune_refuses_to_resume_a_search_of_the_other_method(tmp_path):
     (["--controller", "lqr-ca", "--worst-cap", "4"], "--worst-cap: 4.0 is outside 0.5..3"),
     (["--controller", "lqr-ca", "--travel-margin", "1.5"], "--travel-margin: 1.5 is outside 0.5..1"),
     (["--controller", "lqr-ca", "--travel-margin-on", "roads"], "--travel-margin-on: it needs --travel-margin F"),
+    (["--controller", "lqr-ca", "--hold-at", "shipped"], "--hold-at: it needs --pitch-hold W or --roll-hold W"),
+    (["--controller", "lqr-ca", "--roll-hold", "-2"], "--roll-hold: -2.0 is outside 0..100"),
     (["--controller", "lqr-ca", "--travel-margin", "0.9", "--travel-margin-on", "bumps"], "--travel-margin-on"),
     (["--controller", "lqr-ca", "--pitch-hold", "nan"], "--pitch-hold: nan is outside"),
 ])

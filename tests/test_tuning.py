@@ -199,6 +199,31 @@ def test_the_search_records_and_scores_with_the_problem_s_pitch_cap():
             assert b["terms"]["pitch_worst"] == pytest.approx(5 * max(0.0, b["worst_pitch_ratio"] - 1.13))
 
 
+def test_the_roll_hold_prices_each_roll_rise_above_its_ceiling_and_nothing_else():
+    """Road roll 0.6 / Skyhook's 0.5 = 1.2 against a ceiling of 1.1: 2 x 0.1; the W_k pair (no ceiling) and a
+    roll pair below its ceiling add nothing; the hold joins the fingerprint and the record only when set."""
+    result = {"design": {"grid_stable": True}, "runs": {"road": _metrics([0.6, 0.6, 0.5], 0.5),
+                                                         "turn": _metrics([0.0, 0.2, 0.0], 0.5)}}
+    plain, b_plain = tuning.objective(result, REFERENCE, SCEN)
+    roll = tuning.held_ratios(b_plain, tuning.ROLL)
+    assert roll == {"road|" + tuning.ROLL: pytest.approx(1.2), "turn|" + tuning.ROLL: pytest.approx(1.0)}
+    held, b_held = tuning.objective(result, REFERENCE, SCEN, roll_hold=2.0,
+                                    roll_ceilings={"road|" + tuning.ROLL: 1.1, "turn|" + tuning.ROLL: 1.05})
+    assert b_held["terms"]["roll_rise"] == pytest.approx(2.0 * 0.1)
+    assert held - plain == pytest.approx(0.2)
+    assert {k: v for k, v in b_held["terms"].items() if k != "roll_rise"} == b_plain["terms"]
+    assert "roll_rise" not in tuning.objective(result, REFERENCE, SCEN, roll_ceilings=roll)[1]["terms"]
+    prob = _problem()
+    plain_print = prob.fingerprint()
+    prob.hold_at = "shipped"
+    assert prob.fingerprint() != plain_print and tuning.new_record(prob, 6)["hold_at"] == "shipped"
+    prob.roll_hold, prob.roll_ceilings = 2.0, {"road|" + tuning.ROLL: 1.1}
+    record = tuning.new_record(prob, 6)
+    assert record["roll_hold"] == 2.0 and record["roll_ceilings"] == {"road|" + tuning.ROLL: 1.1}
+    assert tuning.artifact_record(record)["roll_ceilings"] == record["roll_ceilings"]
+    assert not {"roll_hold", "hold_at"} & set(tuning.new_record(_problem(), 6))
+
+
 def test_the_pitch_hold_prices_each_pitch_rise_above_its_ceiling_and_nothing_else():
     """Road pitch 0.6 / SH-ADD's 0.5 = 1.2 against a ceiling of 1.15: 3 x 0.05; a pair below its ceiling, or
     without one, adds nothing; off (0) the term is absent and the score is the plain objective's."""

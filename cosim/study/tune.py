@@ -37,7 +37,7 @@ from cosim.master.results import write_text_atomic
 
 __all__ = ["tune_controller", "add_arguments", "run_tune", "training_scenarios", "dask_mapper", "STATE_NAME",
            "RECORD_NAME", "FIGURE_NAME", "MAX_BUDGET", "MAX_POPSIZE", "MAX_LOSS_WEIGHT", "PITCH_CAP_RANGE",
-           "WORST_CAP_RANGE", "TRAVEL_MARGIN_RANGE", "MAX_PITCH_HOLD", "METHODS", "start_pitch_ceilings"]
+           "WORST_CAP_RANGE", "TRAVEL_MARGIN_RANGE", "MAX_PITCH_HOLD", "METHODS", "hold_ceilings"]
 
 STATE_NAME = "tune-state.json"
 RECORD_NAME = "tuning.json"
@@ -49,6 +49,7 @@ MAX_LOSS_WEIGHT = 10.0  # per pair (a typo must not make the win count the whole
 PITCH_CAP_RANGE = (0.5, 3.0)  # --pitch-cap: a W_e pitch ratio to the best baseline
 WORST_CAP_RANGE = (0.5, 3.0)  # --worst-cap: a W_k vertical / W_e roll ratio to the best baseline
 TRAVEL_MARGIN_RANGE = (0.5, 1.0)  # --travel-margin: a fraction of the bump-stop gap
+HOLD_AT = ("start", "shipped")  # --hold-at: whose ratios --pitch-hold and --roll-hold keep
 TRAVEL_MARGIN_ON = ("all", "roads")  # --travel-margin-on: the training scenarios the margin applies to
 MAX_PITCH_HOLD = 100.0  # --pitch-hold: score per unit of pitch ratio above its ceiling
 MAX_SAMPLES = 32  # --samples: road samples per random-road case (each one more run per candidate)
@@ -159,6 +160,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
                         "training case, summed over the cases (default 0: off); the start point runs once more "
                         "before the search to give the ceilings")
+    p.add_argument("--roll-hold", type=float, default=None, metavar="W",
+                   help="objective score per unit rise of a W_e roll ratio above the held design's on the same "
+                        "training case, summed over the cases (default 0: off)")
+    p.add_argument("--hold-at", choices=HOLD_AT, default="start",
+                   help="whose ratios --pitch-hold and --roll-hold keep: the search's start point (start, the "
+                        "default) or the shipped design (shipped); that design runs once before the search")
     p.add_argument("--samples", type=int, default=1, metavar="K",
                    help="road samples per random-road training scenario (its seed, then seed + 1000 i; default 1): "
                         "the objective scores each case by the mean of its samples' ratios, so the search does not "
@@ -181,7 +188,8 @@ def run_tune(args: argparse.Namespace) -> int:
                     scheduler=args.scheduler, start=args.start, design_model=args.design_model,
                     method=args.method, loss_weight=args.loss_weight, pitch_cap=args.pitch_cap,
                     pitch_hold=args.pitch_hold, worst_cap=args.worst_cap, samples=args.samples,
-                    travel_margin=args.travel_margin, travel_margin_on=args.travel_margin_on)
+                    travel_margin=args.travel_margin, travel_margin_on=args.travel_margin_on,
+                    roll_hold=args.roll_hold, hold_at=args.hold_at)
     return 0
 
 
@@ -236,27 +244,31 @@ def recorded_design_model(record: str | Path, controller: str) -> str | None:
     return model if model in DESIGN_MODELS.get(controller, ()) else None
 
 
-def start_pitch_ceilings(problem, evaluate: Callable[[list[dict]], list[dict]]) -> dict[str, float]:
-    """The W_e pitch ratios of ``problem``'s start point on its training cases: the ceilings ``--pitch-hold``
-    prices a rise above (:func:`controllers.tuning.pitch_ratios`).  One evaluation of the start point.
+def hold_ceilings(problem, evaluate: Callable[[list[dict]], list[dict]]) -> tuple[dict, dict]:
+    """The W_e pitch and W_e roll ratios of the design ``problem.hold_at`` names (its start point, or the shipped
+    design) on its training cases: the ceilings ``--pitch-hold`` and ``--roll-hold`` price a rise above
+    (:func:`controllers.tuning.held_ratios`).  One evaluation of that design.
 
     Raises
     ------
     ConfigurationError
-        The start point fails a hard constraint that leaves it without ratios (a failed synthesis or run).
+        The design fails a hard constraint that leaves it without ratios (a failed synthesis or run).
     """
     from controllers import tuning
 
-    x0 = [p.start for p in problem.parameters]
-    [result] = evaluate([problem.spec(x0)])
+    if problem.hold_at == "shipped":  # no weight overrides: the shipped record's design
+        spec = {**problem.spec([p.start for p in problem.parameters]), "weights": None, "grid": False}
+    else:
+        spec = problem.spec([p.start for p in problem.parameters])
+    [result] = evaluate([spec])
     _, breakdown = tuning.objective(result, problem.reference, problem.scenarios, loss_weight=problem.loss_weight,
                                     pitch_cap=problem.pitch_cap, case_of=problem.case_of,
                                     worst_cap=problem.worst_cap, travel_margin=problem.travel_margin)
-    ceilings = tuning.pitch_ratios(breakdown)
-    if not ceilings:
-        raise ConfigurationError(f"--pitch-hold: the start point has no pitch ratios to hold (hard failure: "
+    pitch, roll = tuning.held_ratios(breakdown, tuning.PITCH), tuning.held_ratios(breakdown, tuning.ROLL)
+    if not (pitch or roll):
+        raise ConfigurationError(f"--hold-at {problem.hold_at}: that design has no ratios to hold (hard failure: "
                                  f"{', '.join(sorted(breakdown.get('hard', {}))) or 'none'})")
-    return ceilings
+    return pitch, roll
 
 
 def _progress(total: int, initial: int):
@@ -272,7 +284,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                     design_model: str | None = None, method: str = "cma", loss_weight: float | None = None,
                     pitch_cap: float | None = None, pitch_hold: float | None = None,
                     worst_cap: float | None = None, samples: int = 1, travel_margin: float | None = None,
-                    travel_margin_on: str = "all", log: Callable[[str], None] | None = None) -> dict:
+                    travel_margin_on: str = "all", roll_hold: float | None = None, hold_at: str = "start",
+                    log: Callable[[str], None] | None = None) -> dict:
     """Tune ``controller``'s weight set on the training scenarios and write the results to ``out``.
 
     Parameters
@@ -311,7 +324,7 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         :data:`controllers.tuning.TARGET_PITCH`, 1.2); part of the problem's fingerprint when set.
     pitch_hold
         The objective's score per unit rise of a W_e pitch ratio above the start point's on the same case
-        (:func:`start_pitch_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
+        (:func:`hold_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
     worst_cap
         The W_k vertical / W_e roll ratio above which the worst-ratio hinge acts (default
         :data:`controllers.tuning.TARGET_WORST`, 1.15); part of the problem's fingerprint when set.
@@ -324,6 +337,11 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     travel_margin_on
         Where ``travel_margin`` applies: ``"all"`` training scenarios (default) or ``"roads"``, the random roads
         only; part of the problem's fingerprint when not ``"all"``.
+    roll_hold
+        As ``pitch_hold``, for each W_e roll ratio; default 0, off.  Part of the problem's fingerprint when set.
+    hold_at
+        Whose ratios the holds keep: ``"start"`` (default), the start point, or ``"shipped"``, the shipped design
+        (:func:`hold_ceilings`); part of the problem's fingerprint when not ``"start"``.
     log
         Receives one line per generation (default: stderr).
 
@@ -365,12 +383,17 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
                                     ("--pitch-cap", pitch_cap, PITCH_CAP_RANGE),
                                     ("--worst-cap", worst_cap, WORST_CAP_RANGE),
                                     ("--travel-margin", travel_margin, TRAVEL_MARGIN_RANGE),
-                                    ("--pitch-hold", pitch_hold, (0.0, MAX_PITCH_HOLD))):
+                                    ("--pitch-hold", pitch_hold, (0.0, MAX_PITCH_HOLD)),
+                                    ("--roll-hold", roll_hold, (0.0, MAX_PITCH_HOLD))):
         if value is not None and not (math.isfinite(value) and lo <= value <= hi):
             raise ConfigurationError(f"{option}: {value} is outside {lo:g}..{hi:g}")
     if travel_margin_on not in TRAVEL_MARGIN_ON:
         raise ConfigurationError(f"--travel-margin-on: {travel_margin_on!r} is not one of "
                                  f"{', '.join(TRAVEL_MARGIN_ON)}")
+    if hold_at not in HOLD_AT:
+        raise ConfigurationError(f"--hold-at: {hold_at!r} is not one of {', '.join(HOLD_AT)}")
+    if hold_at != "start" and not (pitch_hold or roll_hold):
+        raise ConfigurationError("--hold-at: it needs --pitch-hold W or --roll-hold W")
     if travel_margin_on != "all" and travel_margin is None:
         raise ConfigurationError("--travel-margin-on: it needs --travel-margin F")
     if not 1 <= samples <= MAX_SAMPLES:
@@ -400,7 +423,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
     problem = comfort.problem(controller, {}, entries, loss_weight=loss_weight, pitch_cap=pitch_cap,
                               case_of=case_of, pitch_hold=pitch_hold or 0.0, worst_cap=worst_cap,
                               travel_margin=1.0 if travel_margin is None else travel_margin,
-                              travel_margin_on=travel_margin_on, **options)
+                              travel_margin_on=travel_margin_on, roll_hold=roll_hold or 0.0, hold_at=hold_at,
+                              **options)
     origin = None
     if start is not None:
         problem = warm_start(problem, start)
@@ -435,11 +459,19 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         log(f"tune {controller}: {len(names)} training scenario(s), budget {budget}, {search}, "
             f"on {where} -> {out}")
         problem.reference = reference(entries, cache_dir=out, evaluate=evaluate)
-        if problem.pitch_hold > 0.0:  # a resumed search keeps the ceilings it began with
-            problem.pitch_ceilings = ((previous or {}).get("pitch_ceilings")
-                                      or start_pitch_ceilings(problem, evaluate))
-            log("pitch held at the start point's ratios: " + ", ".join(
-                f"{k.split('|')[0]} {v:.4f}" for k, v in problem.pitch_ceilings.items()))
+        if problem.pitch_hold > 0.0 or problem.roll_hold > 0.0:  # a resumed search keeps its ceilings
+            needed = [k for k, w in (("pitch_ceilings", problem.pitch_hold), ("roll_ceilings", problem.roll_hold))
+                      if w > 0.0]
+            held = previous or {}
+            if not all(k in held for k in needed):
+                held = dict(zip(("pitch_ceilings", "roll_ceilings"), hold_ceilings(problem, evaluate)))
+            whose = "the start point's" if problem.hold_at == "start" else "the shipped design's"
+            for name, hold, key in (("pitch", problem.pitch_hold, "pitch_ceilings"),
+                                    ("roll", problem.roll_hold, "roll_ceilings")):
+                if hold > 0.0:
+                    setattr(problem, key, held[key])
+                    log(f"{name} held at {whose} ratios: " + ", ".join(
+                        f"{k.split('|')[0]} {v:.4f}" for k, v in held[key].items()))
         done = int(previous["evaluations"]) if previous else 0
         bar = stack.enter_context(_progress(max(budget, done), min(done, budget)))
 
