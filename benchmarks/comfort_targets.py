@@ -32,7 +32,9 @@ second such set (controllers.evaluation.HOLDOUT2_VARIANTS), once the first had j
 (controllers.evaluation.HOLDOUT4_VARIANTS), once the third had judged two lineages
 (benchmarks/results/hinf-modal-blend-tuned.md); ``holdout5`` and ``holdout5-heavy``, a fifth
 (controllers.evaluation.HOLDOUT5_VARIANTS), once the fourth had judged the H-inf + CA modal blend
-(benchmarks/results/hinf-modal-blend-travel.md).  ``--samples K`` judges each random-road
+(benchmarks/results/hinf-modal-blend-travel.md); ``holdout6`` and ``holdout6-heavy``, a sixth
+(controllers.evaluation.HOLDOUT6_VARIANTS), once the fifth had judged the blend's travel search
+(benchmarks/results/hinf-modal-blend-roll-hold.md).  ``--samples K`` judges each random-road
 case by the mean of its ratios over K road samples (benchmarks/results/ratio-seed-spread.md: one 10 s sample
 moves a ratio by a median 0.11 from one seed to the next).
 ``--thesis-allocation`` adds each design with the thesis's CA1/CA2 allocation instead of its own.  ``--record``
@@ -75,6 +77,8 @@ CASE_SETS = {
     "holdout4-heavy": (partial(ev.holdout_scenarios, 4), True),
     "holdout5": (partial(ev.holdout_scenarios, 5), False),
     "holdout5-heavy": (partial(ev.holdout_scenarios, 5), True),
+    "holdout6": (partial(ev.holdout_scenarios, 6), False),
+    "holdout6-heavy": (partial(ev.holdout_scenarios, 6), True),
 }
 
 

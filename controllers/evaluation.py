@@ -223,6 +223,25 @@ HOLDOUT5_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold5-turn-180-85", {"speed_kmh": 85.0, "duration_s": 21.0}),
     ("turn-180-steer", "hold5-turn-180-steer-85", {"speed_kmh": 85.0, "duration_s": 21.0}),
 )
+#: the sixth hold-out set (issue 11): added when the fifth had judged the modal blend's travel search, so that
+#: the search with the road roll held at the shipped design's is judged on cases no run has seen.  New seeds
+#: (81-89) and (case, speed) pairs no other set has (benchmarks/results/hinf-modal-blend-roll-hold.md).  Fixed
+#: before any run on them.
+HOLDOUT6_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold6-iso8608-a-115-s81", {"speed_kmh": 115.0, "seed": 81}),
+    ("iso8608-a-100", "hold6-iso8608-a-85-s82", {"speed_kmh": 85.0, "seed": 82}),
+    ("iso8608-b-80", "hold6-iso8608-b-105-s83", {"speed_kmh": 105.0, "seed": 83}),
+    ("iso8608-b-80", "hold6-iso8608-b-75-s84", {"speed_kmh": 75.0, "seed": 84}),
+    ("iso8608-c-60", "hold6-iso8608-c-85-s85", {"speed_kmh": 85.0, "seed": 85}),
+    ("iso8608-c-60", "hold6-iso8608-c-52-s86", {"speed_kmh": 52.0, "seed": 86}),
+    ("iso8608-d-40", "hold6-iso8608-d-38-s87", {"speed_kmh": 38.0, "seed": 87}),
+    ("iso8608-d-40", "hold6-iso8608-d-22-s88", {"speed_kmh": 22.0, "seed": 88}),
+    ("iso8608-e-20", "hold6-iso8608-e-26-s89", {"speed_kmh": 26.0, "seed": 89}),
+    ("ramp", "hold6-ramp-48", {"speed_kmh": 48.0}),
+    ("two-bumps", "hold6-two-bumps-48", {"speed_kmh": 48.0}),
+    ("turn-180", "hold6-turn-180-72", {"speed_kmh": 72.0, "duration_s": 25.0}),
+    ("turn-180-steer", "hold6-turn-180-steer-72", {"speed_kmh": 72.0, "duration_s": 25.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -239,6 +258,7 @@ HOLDOUT_SETS: tuple[tuple[str, tuple[tuple[str, str, dict], ...]], ...] = (
     ("third hold-out", HOLDOUT3_VARIANTS),
     ("fourth hold-out", HOLDOUT4_VARIANTS),
     ("fifth hold-out", HOLDOUT5_VARIANTS),
+    ("sixth hold-out", HOLDOUT6_VARIANTS),
 )
 
 
