@@ -157,9 +157,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="where --travel-margin applies: every training scenario (all, the default) or the random "
                         "ISO 8608 roads only (roads: a deterministic bump keeps its penalty at the gap)")
     p.add_argument("--pitch-hold", type=float, default=None, metavar="W",
-                   help="objective score per unit rise of a W_e pitch ratio above the start point's on the same "
-                        "training case, summed over the cases (default 0: off); the start point runs once more "
-                        "before the search to give the ceilings")
+                   help="objective score per unit rise of a W_e pitch ratio above the start point's (or, with "
+                        "--hold-at shipped, the shipped design's) on the same training case, summed over the cases "
+                        "(default 0: off); that design runs once more before the search to give the ceilings")
     p.add_argument("--roll-hold", type=float, default=None, metavar="W",
                    help="objective score per unit rise of a W_e roll ratio above the held design's on the same "
                         "training case, summed over the cases (default 0: off)")
@@ -323,8 +323,8 @@ def tune_controller(controller: str, *, out: str | Path, scenarios: Sequence[str
         The W_e pitch ratio above which the objective's pitch hinge acts (default
         :data:`controllers.tuning.TARGET_PITCH`, 1.2); part of the problem's fingerprint when set.
     pitch_hold
-        The objective's score per unit rise of a W_e pitch ratio above the start point's on the same case
-        (:func:`hold_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
+        The objective's score per unit rise of a W_e pitch ratio above the held design's (``hold_at``) on the
+        same case (:func:`hold_ceilings`); default 0, off.  Part of the problem's fingerprint when set.
     worst_cap
         The W_k vertical / W_e roll ratio above which the worst-ratio hinge acts (default
         :data:`controllers.tuning.TARGET_WORST`, 1.15); part of the problem's fingerprint when set.
