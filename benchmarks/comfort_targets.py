@@ -67,18 +67,9 @@ CASE_SETS = {
     "training": (lambda: list(ev.TRAINING_SCENARIOS), False),
     "validation": (ev.validation_scenarios, False),
     "heavy": (lambda: list(ev.TRAINING_SCENARIOS) + ev.validation_scenarios(), True),
-    "holdout": (partial(ev.holdout_scenarios, 1), False),
-    "holdout-heavy": (partial(ev.holdout_scenarios, 1), True),
-    "holdout2": (partial(ev.holdout_scenarios, 2), False),
-    "holdout2-heavy": (partial(ev.holdout_scenarios, 2), True),
-    "holdout3": (partial(ev.holdout_scenarios, 3), False),
-    "holdout3-heavy": (partial(ev.holdout_scenarios, 3), True),
-    "holdout4": (partial(ev.holdout_scenarios, 4), False),
-    "holdout4-heavy": (partial(ev.holdout_scenarios, 4), True),
-    "holdout5": (partial(ev.holdout_scenarios, 5), False),
-    "holdout5-heavy": (partial(ev.holdout_scenarios, 5), True),
-    "holdout6": (partial(ev.holdout_scenarios, 6), False),
-    "holdout6-heavy": (partial(ev.holdout_scenarios, 6), True),
+    # holdout, holdout-heavy, holdout2, holdout2-heavy, ...: every set of controllers.evaluation.HOLDOUT_SETS
+    **{f"holdout{'' if k == 1 else k}{suffix}": (partial(ev.holdout_scenarios, k), heavy)
+       for k in range(1, len(ev.HOLDOUT_SETS) + 1) for suffix, heavy in (("", False), ("-heavy", True))},
 }
 
 

@@ -59,6 +59,21 @@ def test_every_holdout_set_is_checked():
         ev.holdout_scenarios(7)
 
 
+def test_the_targets_script_judges_every_holdout_set_on_both_cars():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "comfort_targets.py"
+    spec = importlib.util.spec_from_file_location("comfort_targets", path)
+    targets = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(targets)
+    holdouts = [f"holdout{'' if k == 1 else k}{car}" for k in range(1, len(HOLDOUT_SETS) + 1)
+                for car in ("", "-heavy")]
+    assert list(targets.CASE_SETS) == ["training", "validation", "heavy", *holdouts]
+    scenarios, heavy = targets.CASE_SETS["holdout6-heavy"]
+    assert heavy and [e["name"] for e in scenarios()] == [e["name"] for e in ev.holdout_scenarios(6)]
+
+
 @pytest.mark.parametrize("number, prefix, role", HOLDOUT_SETS)
 def test_holdout_scenarios_are_new_cases_and_outlast_their_run(number, prefix, role):
     """Each hold-out set shares no road seed and no (base, speed) case with training, validation or the sets
