@@ -242,6 +242,25 @@ HOLDOUT6_VARIANTS: tuple[tuple[str, str, dict], ...] = (
     ("turn-180", "hold6-turn-180-72", {"speed_kmh": 72.0, "duration_s": 25.0}),
     ("turn-180-steer", "hold6-turn-180-steer-72", {"speed_kmh": 72.0, "duration_s": 25.0}),
 )
+#: the seventh hold-out set (issue 11): added when the sixth had judged the modal blend's search with the road roll
+#: held hard at the shipped design's, so that the next lineage is judged on cases no run has seen.  New seeds
+#: (91-99) and (case, speed) pairs no other set has (benchmarks/results/hinf-modal-blend-roll-constrained.md).
+#: Fixed before any run on them.
+HOLDOUT7_VARIANTS: tuple[tuple[str, str, dict], ...] = (
+    ("iso8608-a-100", "hold7-iso8608-a-108-s91", {"speed_kmh": 108.0, "seed": 91}),
+    ("iso8608-a-100", "hold7-iso8608-a-78-s92", {"speed_kmh": 78.0, "seed": 92}),
+    ("iso8608-b-80", "hold7-iso8608-b-98-s93", {"speed_kmh": 98.0, "seed": 93}),
+    ("iso8608-b-80", "hold7-iso8608-b-58-s94", {"speed_kmh": 58.0, "seed": 94}),
+    ("iso8608-c-60", "hold7-iso8608-c-62-s95", {"speed_kmh": 62.0, "seed": 95}),
+    ("iso8608-c-60", "hold7-iso8608-c-42-s96", {"speed_kmh": 42.0, "seed": 96}),
+    ("iso8608-d-40", "hold7-iso8608-d-52-s97", {"speed_kmh": 52.0, "seed": 97}),
+    ("iso8608-d-40", "hold7-iso8608-d-26-s98", {"speed_kmh": 26.0, "seed": 98}),
+    ("iso8608-e-20", "hold7-iso8608-e-28-s99", {"speed_kmh": 28.0, "seed": 99}),
+    ("ramp", "hold7-ramp-44", {"speed_kmh": 44.0}),
+    ("two-bumps", "hold7-two-bumps-44", {"speed_kmh": 44.0}),
+    ("turn-180", "hold7-turn-180-78", {"speed_kmh": 78.0, "duration_s": 23.0}),
+    ("turn-180-steer", "hold7-turn-180-steer-78", {"speed_kmh": 78.0, "duration_s": 23.0}),
+)
 #: the car the designs do not know: sprung mass, roll and pitch inertia 15 % above nominal
 HEAVY_CAR_FACTOR = 1.15
 
@@ -259,6 +278,7 @@ HOLDOUT_SETS: tuple[tuple[str, tuple[tuple[str, str, dict], ...]], ...] = (
     ("fourth hold-out", HOLDOUT4_VARIANTS),
     ("fifth hold-out", HOLDOUT5_VARIANTS),
     ("sixth hold-out", HOLDOUT6_VARIANTS),
+    ("seventh hold-out", HOLDOUT7_VARIANTS),
 )
 
 

@@ -50,13 +50,14 @@ def _seen(entries, variants) -> tuple[set, set]:
 #: the hold-out sets in the order they were added: (set number, name prefix, description role)
 HOLDOUT_SETS = [(1, "hold-", "[hold-out variant of"), (2, "hold2-", "[second hold-out variant of"),
                 (3, "hold3-", "[third hold-out variant of"), (4, "hold4-", "[fourth hold-out variant of"),
-                (5, "hold5-", "[fifth hold-out variant of"), (6, "hold6-", "[sixth hold-out variant of")]
+                (5, "hold5-", "[fifth hold-out variant of"), (6, "hold6-", "[sixth hold-out variant of"),
+                (7, "hold7-", "[seventh hold-out variant of")]
 
 
 def test_every_holdout_set_is_checked():
     assert len(HOLDOUT_SETS) == len(ev.HOLDOUT_SETS)
-    with pytest.raises(ValueError, match="hold-out set 7: there are sets 1 to 6"):
-        ev.holdout_scenarios(7)
+    with pytest.raises(ValueError, match="hold-out set 8: there are sets 1 to 7"):
+        ev.holdout_scenarios(8)
 
 
 def test_the_targets_script_judges_every_holdout_set_on_both_cars():
